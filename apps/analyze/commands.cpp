@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <optional>
 
 #include <fmt/format.h>
 
@@ -42,7 +43,7 @@ std::vector<gaze::GraspRecording> LoadAll(const std::string& dir, const gaze::Re
 // --- gaze-lead ------------------------------------------------------------------------
 
 struct LeadConfig {
-  std::string dir, out, method = "idt", gaze_outside = "error";
+  std::string dir, out, method = "idt", gaze_outside = "invalidate";
   double velocity_deg_s = 30, dispersion_deg = 1.5, min_duration_s = 0.1, max_gap_s = 0.075;
   double min_confidence = 0.6, margin_px = 4, lookback_s = 2.0;
   std::int64_t hold_frames = 12;
@@ -102,7 +103,7 @@ void RunGazeLead(const LeadConfig& c, RunContext& ctx) {
   } else {
     LogWarn("no grasp with a fixation on its target object");
   }
-  for (const auto& p : report::WriteTable(table, out, "gaze_lead")) ctx.AddOutput("table_" + p.extension().string().substr(1), p.string());
+  for (const auto& p : report::WriteTable(table, out, "gaze-lead-table")) ctx.AddOutput("table_" + p.extension().string().substr(1), p.string());
   ctx.AddOutput("csv", (out / "gaze_lead.csv").string());
   if (!c.figures || values.empty()) return;
   // Figure 5.2: one bar per grasp, and the distribution as a histogram.
@@ -149,7 +150,7 @@ void RunGazeLead(const LeadConfig& c, RunContext& ctx) {
 // --- heatmaps -------------------------------------------------------------------------
 
 struct HeatConfig {
-  std::string dir, out, gaze_outside = "error";
+  std::string dir, out, gaze_outside = "invalidate";
   int steps = 48, tile_width = 160, columns = 8;
   double sigma_px = 6, min_confidence = 0.6;
   bool frames = true;
@@ -198,7 +199,7 @@ void RunHeatmaps(const HeatConfig& c, RunContext& ctx) {
 // --- prepare --------------------------------------------------------------------------
 
 struct PrepConfig {
-  std::string dir, out, segmenter, detector_cfg, detector_weights, gaze_outside = "error", resampling = "mean";
+  std::string dir, out, segmenter, detector_cfg, detector_weights, gaze_outside = "invalidate", resampling = "mean";
   int image_size = 64, crop_size = 0, detector_class = 0;
   double crop_fraction = 0.5, min_confidence = 0.6, max_overrun_s = 0.5;
   std::size_t box_hold = 0;
@@ -265,25 +266,59 @@ void RunPrepareVr(const VrConfig& c, RunContext& ctx) {
 // --- train-segmenter ------------------------------------------------------------------
 
 struct SegConfig {
-  std::string dir, out;
+  std::string dir, out, truth;
   int frames = 8, trees = 40, depth = 14, work_width = 160;
 };
+
+// Masks from a handpose-synth truth file (TRUTH/<trial>.h5, frames/hand_mask_bits:
+// N x H x ceil(W/8) bytes, numpy.unpackbits order, i.e. most significant bit first).
+std::optional<std::vector<gaze::Image>> TruthMasks(const fs::path& truth_dir, const std::string& trial,
+                                                    const std::vector<std::int64_t>& frames) {
+  const fs::path file = truth_dir / (trial + ".h5");
+  if (truth_dir.empty() || !fs::exists(file)) return std::nullopt;
+  const io::H5Reader r(file, "handpose.synth_grasp_truth", 1);
+  const auto bits = r.ReadArray<std::uint8_t>("frames/hand_mask_bits");
+  if (bits.dims.size() != 3) throw InputError::At(file.string(), "frames/hand_mask_bits", "N x H x W/8", "another shape");
+  const int width = static_cast<int>(r.ReadAttrInt("frames/hand_mask_bits", "width"));
+  const auto n = static_cast<std::int64_t>(bits.dims[0]);
+  const int h = static_cast<int>(bits.dims[1]), wb = static_cast<int>(bits.dims[2]);
+  if ((width + 7) / 8 != wb) throw InputError::At(file.string(), "frames/hand_mask_bits", "ceil(width / 8) bytes a row", std::to_string(wb));
+  std::vector<gaze::Image> out;
+  for (std::int64_t k : frames) {
+    if (k < 0 || k >= n) throw InputError::At(file.string(), fmt::format("frame {}", k), fmt::format("< {} frames", n), "beyond");
+    gaze::Image m = gaze::Image::Zeros(width, h, 1);
+    const std::uint8_t* p = bits.data.data() + static_cast<std::size_t>(k) * h * wb;
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < width; ++x) m.at(x, y) = (p[y * wb + x / 8] >> (7 - x % 8)) & 1;
+    out.push_back(std::move(m));
+  }
+  return out;
+}
 
 void RunTrainSegmenter(const SegConfig& c, RunContext& ctx) {
   if (c.frames < 1) throw UsageError("--frames must be >= 1");
   std::vector<gaze::Image> frames, masks;
+  const fs::path truth_dir = !c.truth.empty() ? fs::path(c.truth)
+                             : fs::exists(fs::path(c.dir) / "truth") ? fs::path(c.dir) / "truth" : fs::path();
   for (const fs::path& dpath : gaze::FindGraspRecordings(c.dir)) {
     const auto d = gaze::ReadGraspRecordingDescriptor(dpath);
-    if (d.hand_masks.empty()) continue;
+    if (d.hand_masks.empty() && truth_dir.empty()) continue;
     const gaze::VideoInfo info = gaze::ProbeVideo(d.video, {d.video_timestamps, d.video_fps, d.video_start_s});
     // Evenly spaced frames that have a mask file.
     std::vector<std::int64_t> wanted;
     for (int i = 0; i < c.frames; ++i) wanted.push_back((2 * i + 1) * info.num_frames / (2 * c.frames));
+    const auto truth = d.hand_masks.empty() ? TruthMasks(truth_dir, d.trial, wanted) : std::nullopt;
+    if (d.hand_masks.empty() && !truth) continue;
     gaze::VideoReader reader(d.video);
     gaze::Image f;
     std::size_t w = 0;
     while (w < wanted.size() && reader.Next(&f)) {
       if (reader.position() - 1 != wanted[w]) continue;
+      if (truth) {
+        frames.push_back(f);
+        masks.push_back((*truth)[w++]);
+        continue;
+      }
       const fs::path m = d.hand_masks / fmt::vformat(d.hand_mask_pattern, fmt::make_format_args(wanted[w]));
       ++w;
       if (!fs::exists(m)) continue;
@@ -406,6 +441,7 @@ std::vector<CommandSpec> Commands() {
                  [](CLI::App& app) {
                    app.add_option("dir", seg.dir, "Recording folder or a folder of them")->required()->check(cli::ExistingPath());
                    app.add_option("--out", seg.out, "Output model (.yml)")->required();
+                   app.add_option("--truth", seg.truth, "handpose-synth truth folder (default DIR/truth when present)");
                    app.add_option("--frames", seg.frames, "Training frames per recording")->capture_default_str();
                    app.add_option("--trees", seg.trees, "Trees")->capture_default_str();
                    app.add_option("--depth", seg.depth, "Tree depth")->capture_default_str();

@@ -1,8 +1,11 @@
 // handpose-crossval: evaluation experiments, one subcommand each.
 #include "estimation_command.hpp"
+#include "grasp_command.hpp"
+#include "merge_command.hpp"
 
 int main(int argc, char** argv) {
   return handpose::cli::AppMain(argc, argv, "handpose-crossval",
                                 "Cross-validated evaluation of the handpose methods; one subcommand per experiment.",
-                                {handpose::crossval::EstimationCommand()});
+                                {handpose::crossval::EstimationCommand(), handpose::crossval::GraspCommand(),
+                                 handpose::crossval::MergeCommand()});
 }

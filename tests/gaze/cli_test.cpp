@@ -41,7 +41,7 @@ TEST(AnalyzeCli, GazeLeadHeatmapsPrepareAndSegmenter) {
   EXPECT_NEAR(j["mean_lead_s"].get<double>(), (0.726 + 0.56) / 2, 1.0 / 24);
   EXPECT_TRUE(report::ReadPngInfo(tmp / "lead" / "gaze-lead.png").valid);
   EXPECT_TRUE(fs::exists(tmp / "lead" / "gaze-lead.svg"));
-  EXPECT_TRUE(fs::exists(tmp / "lead" / "gaze_lead.md"));
+  EXPECT_TRUE(fs::exists(tmp / "lead" / "gaze-lead-table.md"));
   EXPECT_NE(testing::ReadText(tmp / "lead" / "gaze_lead.csv").find("body_normal"), std::string::npos);
 
   r = RunApp("handpose-analyze", {"heatmaps", data.string(), "--out", (tmp / "heat").string(), "--tile-width", "80",

@@ -168,7 +168,12 @@ TEST(Prepare, MalformedInputsNameFileAndRecord) {
   // Gaze outside the frame (x > 1) at a known row.
   auto outside = gaze;
   outside[7].x = 1.3;
-  std::string e = ErrorOf([&] { PrepareGraspSamples(build("outside", outside), o); });
+  const fs::path outside_rec = build("outside", outside);
+  // Default: the sample is invalidated (real trackers report such samples) and the run succeeds.
+  EXPECT_EQ(PrepareGraspSamples(outside_rec, o).size(), 24);
+  PrepareOptions strict = o;
+  strict.load.out_of_frame = io::OutOfFramePolicy::kError;
+  std::string e = ErrorOf([&] { PrepareGraspSamples(outside_rec, strict); });
   EXPECT_NE(e.find("gaze_positions.csv"), std::string::npos) << e;
   EXPECT_NE(e.find("9"), std::string::npos) << e;  // line 9 = header + 8th sample
   // All-zero confidence.

@@ -251,13 +251,14 @@ class Simulator {
   }
 
   // Flexes each finger at its MCP so touching tips lie on the screen (z = 0) and the
-  // others 2.5 cm above it (z = -2.5). False when a target is out of reach.
+  // others 1.5-4 cm above it. False when a target is out of reach.
   bool PlaceFingers(Eigen::VectorXd* q, unsigned mask) {
+    const double hover = -rng_.Uniform(1.5, 4.0);
     static const char* kMcp[5] = {"thumb_mcp_ry", "index_mcp_ry", "middle_mcp_ry", "ring_mcp_ry", "little_mcp_ry"};
     const kin::HandModel& m = Model();
     for (int f = 0; f < 5; ++f) {
       const int d = m.DofIndex(kMcp[f]);
-      const double target = (mask >> f & 1u) ? 0.0 : -2.5;
+      const double target = (mask >> f & 1u) ? 0.0 : hover;
       for (int it = 0; it < 30; ++it) {
         const double z = TipZ(*q, f) - target;
         if (std::abs(z) < 1e-5) break;

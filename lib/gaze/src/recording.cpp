@@ -255,6 +255,7 @@ GraspRecording LoadGraspRecording(const GraspRecordingDescriptor& d, const Recor
     else throw ConfigError(fmt::format("{}: gaze.format: expected pupil, smi or tobii, got '{}'", d.path.string(), d.gaze_format));
   }
   r.gaze = io::ReadGaze(d.gaze, go);
+  for (const auto& line : r.gaze.repair_log) LogInfo("{}: {}", d.gaze.string(), line);
   if (r.gaze.samples.empty()) throw InputError::At(d.gaze.string(), "", "gaze samples", "none");
   // Tobii gives video-time sync points; the others share the clock with the timestamps file.
   const double video_end = r.video.end_time_s();

@@ -137,12 +137,14 @@ void AddBounds(const HandModel& model, ceres::Problem* problem, double* q) {
 
 ceres::Solver::Options SolverOptions(int iterations) {
   ceres::Solver::Options o;
-  o.linear_solver_type = ceres::DENSE_QR;
+  o.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
   o.max_num_iterations = iterations;
   o.num_threads = 1;
   o.logging_type = ceres::SILENT;
-  o.function_tolerance = 1e-8;
-  o.parameter_tolerance = 1e-8;
+  // Marker noise is ~0.5 mm; tighter tolerances only add iterations.
+  o.function_tolerance = 1e-6;
+  o.parameter_tolerance = 1e-6;
+  o.gradient_tolerance = 1e-8;
   return o;
 }
 

@@ -80,8 +80,9 @@ PlaneFit FitContactPlane(const std::vector<Eigen::Vector3d>& points, double inli
       else if (d > far) ++pos;
       else if (d < -far) ++neg;
     }
-    // A contact plane has the hand on one side only.
-    const double score = in - 4.0 * std::min(pos, neg);
+    // A contact plane has the hand on one side only (a sheet of hovering fingertips
+    // has the touching ones beyond it).
+    const double score = in - 10.0 * std::min(pos, neg);
     if (score > best_score) {
       best_score = score;
       best.into = pos < neg ? normal : Eigen::Vector3d(-normal);

@@ -278,8 +278,9 @@ class Builder {
         dest = Pose(State::kUpsideDown, slot, ground);
         arc = 8;
       } else if (transport == "roll") {
-        dest.translation() += Eigen::Vector3d(0, 8, 0);
-        dest.linear() = Eigen::AngleAxisd(8.0 / o.body_radius_cm, Eigen::Vector3d::UnitX()) * obj0.linear();
+        const double dy = obj0.translation().y() - ground.y() > 1 ? -8.0 : 8.0;  // back and forth
+        dest.translation().y() += dy;
+        dest.linear() = Eigen::AngleAxisd(dy / o.body_radius_cm, Eigen::Vector3d::UnitX()) * obj0.linear();
         arc = 0;
       } else if (transport == "stack") {
         arc = ObjectHeight(o) + 3;

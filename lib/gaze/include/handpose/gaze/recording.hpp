@@ -44,8 +44,10 @@ GraspRecordingDescriptor ReadGraspRecordingDescriptor(const std::filesystem::pat
 std::vector<std::filesystem::path> FindGraspRecordings(const std::filesystem::path& dir);
 
 struct RecordingLoadOptions {
-  // Gaze samples outside the image: an error by default (bad calibration or units).
-  io::OutOfFramePolicy out_of_frame = io::OutOfFramePolicy::kError;
+  // Gaze samples outside the image: marked invalid by default (eye trackers report
+  // them when the gaze leaves the scene camera's view; the count is logged). kError
+  // refuses such a recording, naming the row (for data that should never leave the frame).
+  io::OutOfFramePolicy out_of_frame = io::OutOfFramePolicy::kInvalidate;
   // Gaze running past the video end by more than this is an error (video shorter than the log).
   double max_gaze_overrun_s = 0.5;
 };

@@ -1,0 +1,50 @@
+// Class pruning and grouping of the task experiment (thesis §6.8.2): drop the grasp classes
+// with fewer than 75 frames, then merge the remaining grasps into groups found by spectral
+// co-clustering of a confusion matrix. A grouping is stored as JSON (handpose.class_grouping:
+// group names and the member class names of each group) so every fold process uses the same one.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "handpose/io/grasp_samples.hpp"
+
+namespace handpose::eval {
+
+// Rows where keep[row] (trials stay contiguous and ordered; frame_index gaps appear where
+// rows were dropped). Name tables are kept.
+io::GraspSamples SelectRows(const io::GraspSamples& samples, const std::vector<bool>& keep);
+
+// The rows of several sample sets in one (e.g. one VR recording per file): name tables are
+// merged by name; class names must be equal and trial names distinct (InputError otherwise).
+// Images, crops, gaze and VR columns are kept when every part has them, else dropped.
+io::GraspSamples ConcatenateSamples(const std::vector<io::GraspSamples>& parts);
+
+// Removes the frames of every grasp class with fewer than `min_frames` frames in `samples`
+// and renumbers the rest (idle stays 0). `dropped` receives the removed class names.
+io::GraspSamples DropRareClasses(const io::GraspSamples& samples, std::int64_t min_frames,
+                                 std::vector<std::string>* dropped = nullptr);
+
+struct ClassGrouping {
+  std::vector<std::string> group_names;             // "group1", ...
+  std::vector<std::vector<std::string>> members;    // class names of each group
+};
+
+// Groups the grasp classes 1..C-1 of a C×C confusion matrix (rows true) by co-clustering its
+// grasp block into k groups (row labels; Dhillon 2001). Groups are numbered by their smallest
+// member class index, so the result does not depend on k-means' cluster numbering.
+ClassGrouping GroupClassesByConfusion(const Eigen::MatrixXd& confusion_counts, const std::vector<std::string>& class_names,
+                                      int k, std::uint64_t seed = 1);
+
+// Relabels every grasp frame with its group (class names become idle + group names).
+// InputError when a grasp class of the samples is in no group or in two.
+io::GraspSamples ApplyGrouping(const io::GraspSamples& samples, const ClassGrouping& grouping);
+
+void WriteGrouping(const std::filesystem::path& path, const ClassGrouping& grouping);
+ClassGrouping ReadGrouping(const std::filesystem::path& path);
+
+}  // namespace handpose::eval
