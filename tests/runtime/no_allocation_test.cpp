@@ -7,7 +7,9 @@
 
 #include <gtest/gtest.h>
 
+#include "handpose/runtime/streaming_predictor.hpp"
 #include "handpose_runtime.h"
+#include "synthetic_grasp_model.hpp"
 #include "synthetic_model.hpp"
 
 // GCC 12 pairs inlined sized deletes with malloc and warns; the pairing here is ours on purpose.
@@ -81,6 +83,39 @@ TEST(NoAllocation, StreamingFramesAllocateNothing) {
   EXPECT_EQ(allocations, 0);
   EXPECT_GT(relabels, 20);  // relabel events were part of the window
   hp_estimator_free(est);
+  hp_model_free(model);
+}
+
+TEST(NoAllocation, StreamingPredictionAllocatesNothing) {
+  // 2 LSTM layers (the deeper-layer path), gaze validity, templates; both modes, C ABI too.
+  const auto data = test::MakeGraspModel(3, 3, 16, 2, 9, true, true);
+  const auto bytes = Serialize(data.ToFile());
+  hp_model* model = nullptr;
+  ASSERT_EQ(hp_model_load_memory(bytes.data(), bytes.size(), &model), HP_OK) << hp_last_error();
+  hp_predictor* windowed = nullptr;
+  hp_predictor* streaming = nullptr;
+  ASSERT_EQ(hp_predictor_create(model, HP_PREDICT_WINDOWED, &windowed), HP_OK);
+  ASSERT_EQ(hp_predictor_create(model, HP_PREDICT_STREAMING, &streaming), HP_OK);
+  StreamingPredictor cxx(std::make_shared<const GraspModel>(data), PredictionMode::kWindowed);
+  const auto samples = test::RandomSamples(data, 100, 2);
+  float like[3];
+  double pose[3];
+  const float bad[3] = {0.0f, 0.0f, 0.5f};
+  const long before = g_allocations.load();
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    if (i == 50) {
+      ASSERT_EQ(hp_predictor_reset(windowed), HP_OK);
+      cxx.Reset();
+    }
+    ASSERT_EQ(hp_predictor_update(windowed, samples[i].data(), 3, like, 3), HP_OK);
+    ASSERT_EQ(hp_predictor_update(streaming, samples[i].data(), 3, like, 3), HP_OK);
+    ASSERT_EQ(hp_predictor_grasp_pose(windowed, pose, 3), HP_OK);
+    ASSERT_EQ(cxx.Update(samples[i].data(), 3, like), Status::kOk);
+  }
+  EXPECT_EQ(hp_predictor_update(streaming, bad, 3, like, 3), HP_ERR_INPUT);
+  EXPECT_EQ(g_allocations.load() - before, 0);
+  hp_predictor_free(windowed);
+  hp_predictor_free(streaming);
   hp_model_free(model);
 }
 

@@ -1,8 +1,9 @@
 /* handpose runtime C ABI: load a runtime file written by `handpose-export --format runtime`
  * (docs/runtime-format.md) and stream touch frames through it to get a hand pose (thesis
- * §4.2.2). Plain C99; opaque handles; every call returns an hp_status, and hp_last_error()
- * gives the message of this thread's last failing call. Poses: one double per DOF
- * (hp_model_dof_name), root translation = wrist in the tablet frame T in cm, angles in rad. */
+ * §4.2.2), or gaze / VR hand samples to get grasp likelihoods (§6.5.2, §7.2). Plain C99;
+ * opaque handles; every call returns an hp_status, and hp_last_error() gives the message of
+ * this thread's last failing call. Poses: one double per DOF (hp_model_dof_name), root
+ * translation = wrist in the tablet frame T in cm, angles in rad. */
 #ifndef HANDPOSE_RUNTIME_H
 #define HANDPOSE_RUNTIME_H
 
@@ -43,6 +44,12 @@ enum { HP_MAX_CONTACTS = 5, HP_KIND_ESTIMATION = 1, HP_KIND_GRASP_PREDICTION = 2
 
 typedef struct hp_model hp_model;         /* immutable, shareable between threads */
 typedef struct hp_estimator hp_estimator; /* streaming state; calls on one handle are serialised */
+typedef struct hp_predictor hp_predictor; /* streaming grasp prediction state; calls serialised */
+
+typedef enum hp_prediction_mode {
+  HP_PREDICT_WINDOWED = 0, /* the trained model: LSTM over the last L samples (L steps per frame) */
+  HP_PREDICT_STREAMING = 1 /* LSTM state carried from frame to frame (one step per frame) */
+} hp_prediction_mode;
 
 typedef struct hp_contact {
   int64_t id; /* device touch id; -1 if unknown (relabels every frame) */
@@ -68,8 +75,17 @@ HP_API hp_status hp_model_load(const char* path, hp_model** out);
 HP_API hp_status hp_model_load_memory(const void* data, size_t size, hp_model** out);
 HP_API void hp_model_free(hp_model* model);      /* safe with estimators alive (reference counted) */
 HP_API int hp_model_kind(const hp_model* model); /* HP_KIND_*, or -1 for NULL */
+/* Estimation: the pose DOFs; grasp prediction: the DOFs of the grasp pose templates (0: none). */
 HP_API int hp_model_num_dofs(const hp_model* model);
 HP_API const char* hp_model_dof_name(const hp_model* model, int dof); /* NULL when out of range */
+/* Grasp prediction (-1 / NULL for estimation models): classes (0 = idle), the per-frame input
+ * channels in order (gaze: gaze_rel_x_px, gaze_rel_y_px, gaze_valid; VR: hand 24 + gaze 3, mm)
+ * and the window length L of the trained model. */
+HP_API int hp_model_num_classes(const hp_model* model);
+HP_API const char* hp_model_class_name(const hp_model* model, int index);
+HP_API int hp_model_num_channels(const hp_model* model);
+HP_API const char* hp_model_channel_name(const hp_model* model, int index);
+HP_API int hp_model_sequence_length(const hp_model* model);
 
 HP_API hp_status hp_estimator_create(const hp_model* model, hp_estimator** out);
 HP_API void hp_estimator_free(hp_estimator* estimator);
@@ -79,6 +95,19 @@ HP_API hp_status hp_estimator_reset(hp_estimator* estimator);
  * info may be NULL. No heap allocation after hp_estimator_create. */
 HP_API hp_status hp_estimator_update(hp_estimator* estimator, const hp_contact* contacts, int num_contacts,
                                      double* pose, int pose_capacity, hp_frame_info* info);
+
+HP_API hp_status hp_predictor_create(const hp_model* model, hp_prediction_mode mode, hp_predictor** out);
+HP_API void hp_predictor_free(hp_predictor* predictor);
+HP_API hp_status hp_predictor_reset(hp_predictor* predictor); /* a new trial: empty window, zero state */
+/* One frame: sample holds hp_model_num_channels() raw values (a frame without gaze: valid 0,
+ * the other gaze channels are ignored); writes hp_model_num_classes() likelihoods (softmax).
+ * HP_ERR_INPUT for NaN in a used channel, a validity flag not 0/1 or a wrong channel count
+ * (the state is unchanged then). No heap allocation after hp_predictor_create. */
+HP_API hp_status hp_predictor_update(hp_predictor* predictor, const float* sample, int num_channels,
+                                     float* likelihoods, int likelihoods_capacity);
+/* The hand pose for the prediction (§8): the grasp templates blended by the last likelihoods
+ * (hp_model_num_dofs() values; HP_ERR_ARGUMENT without templates or before the first update). */
+HP_API hp_status hp_predictor_grasp_pose(hp_predictor* predictor, double* pose, int pose_capacity);
 
 #ifdef __cplusplus
 }

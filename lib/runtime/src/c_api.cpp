@@ -6,6 +6,7 @@
 #include <new>
 
 #include "handpose/runtime/c_api_internal.hpp"
+#include "handpose/runtime/streaming_predictor.hpp"
 #include "handpose_runtime.h"
 
 namespace {
@@ -48,6 +49,27 @@ struct hp_estimator {
   handpose::runtime::StreamingEstimator estimator;
   explicit hp_estimator(std::shared_ptr<const handpose::runtime::EstimationModel> m) : estimator(std::move(m)) {}
 };
+
+struct hp_predictor {
+  std::mutex mutex;
+  handpose::runtime::StreamingPredictor predictor;
+  hp_predictor(std::shared_ptr<const handpose::runtime::GraspModel> m, handpose::runtime::PredictionMode mode)
+      : predictor(std::move(m), mode) {}
+};
+
+namespace {
+
+const std::vector<std::string>* GraspNames(const hp_model* model, bool classes) {
+  if (model == nullptr || !model->grasp) return nullptr;
+  return classes ? &model->grasp->data().class_names : &model->grasp->data().channel_names;
+}
+
+const char* NameAt(const std::vector<std::string>* names, int index) {
+  if (names == nullptr || index < 0 || index >= static_cast<int>(names->size())) return nullptr;
+  return (*names)[static_cast<std::size_t>(index)].c_str();
+}
+
+}  // namespace
 
 extern "C" {
 
@@ -163,6 +185,71 @@ HP_API hp_status hp_estimator_update(hp_estimator* estimator, const hp_contact* 
     return HP_NO_CONTACTS;
   }
   return FromStatus(s, est.last_error());
+}
+
+HP_API int hp_model_num_classes(const hp_model* model) {
+  const auto* names = GraspNames(model, true);
+  return names ? static_cast<int>(names->size()) : -1;
+}
+HP_API const char* hp_model_class_name(const hp_model* model, int index) { return NameAt(GraspNames(model, true), index); }
+HP_API int hp_model_num_channels(const hp_model* model) {
+  const auto* names = GraspNames(model, false);
+  return names ? static_cast<int>(names->size()) : -1;
+}
+HP_API const char* hp_model_channel_name(const hp_model* model, int index) {
+  return NameAt(GraspNames(model, false), index);
+}
+HP_API int hp_model_sequence_length(const hp_model* model) {
+  return model != nullptr && model->grasp ? model->grasp->data().sequence_length : -1;
+}
+
+HP_API hp_status hp_predictor_create(const hp_model* model, hp_prediction_mode mode, hp_predictor** out) {
+  if (model == nullptr || out == nullptr) return SetError(HP_ERR_ARGUMENT, "hp_predictor_create: null argument");
+  *out = nullptr;
+  if (!model->grasp)
+    return SetError(HP_ERR_KIND, "hp_predictor_create: expected a grasp-prediction model, got an estimation model");
+  if (mode != HP_PREDICT_WINDOWED && mode != HP_PREDICT_STREAMING)
+    return SetError(HP_ERR_ARGUMENT, "hp_predictor_create: mode must be HP_PREDICT_WINDOWED or HP_PREDICT_STREAMING");
+  return Guard([&] {
+    *out = new hp_predictor(model->grasp, static_cast<handpose::runtime::PredictionMode>(static_cast<int>(mode)));
+    return Ok();
+  });
+}
+
+HP_API void hp_predictor_free(hp_predictor* predictor) { delete predictor; }
+
+HP_API hp_status hp_predictor_reset(hp_predictor* predictor) {
+  if (predictor == nullptr) return SetError(HP_ERR_ARGUMENT, "hp_predictor_reset: null predictor");
+  const std::lock_guard<std::mutex> lock(predictor->mutex);
+  predictor->predictor.Reset();
+  return Ok();
+}
+
+HP_API hp_status hp_predictor_update(hp_predictor* predictor, const float* sample, int num_channels,
+                                     float* likelihoods, int likelihoods_capacity) {
+  if (predictor == nullptr || sample == nullptr || likelihoods == nullptr)
+    return SetError(HP_ERR_ARGUMENT, "hp_predictor_update: null predictor, sample or likelihood buffer");
+  const std::lock_guard<std::mutex> lock(predictor->mutex);
+  auto& p = predictor->predictor;
+  if (likelihoods_capacity < p.model().num_classes()) {
+    char msg[128];
+    std::snprintf(msg, sizeof(msg), "hp_predictor_update: likelihood buffer holds %d values, expected %d",
+                  likelihoods_capacity, p.model().num_classes());
+    return SetError(HP_ERR_ARGUMENT, msg);
+  }
+  return FromStatus(p.Update(sample, num_channels, likelihoods), p.last_error());
+}
+
+HP_API hp_status hp_predictor_grasp_pose(hp_predictor* predictor, double* pose, int pose_capacity) {
+  if (predictor == nullptr || pose == nullptr)
+    return SetError(HP_ERR_ARGUMENT, "hp_predictor_grasp_pose: null predictor or pose buffer");
+  const std::lock_guard<std::mutex> lock(predictor->mutex);
+  auto& p = predictor->predictor;
+  const auto n = static_cast<int>(p.model().data().template_dof_names.size());
+  if (n == 0) return SetError(HP_ERR_ARGUMENT, "hp_predictor_grasp_pose: the model has no grasp pose templates");
+  if (pose_capacity < n) return SetError(HP_ERR_ARGUMENT, "hp_predictor_grasp_pose: pose buffer too small");
+  if (p.frames() == 0) return SetError(HP_ERR_ARGUMENT, "hp_predictor_grasp_pose: no frame since the last reset");
+  return FromStatus(p.GraspPose(pose), "hp_predictor_grasp_pose failed");
 }
 
 }  // extern "C"

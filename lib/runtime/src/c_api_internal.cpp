@@ -8,12 +8,15 @@ std::unique_ptr<hp_model> LoadModel(const RuntimeFile& file) {
     model->estimation = std::make_shared<const EstimationModel>(EstimationModelData::FromFile(file));
     return model;
   }
-  throw RuntimeError(Status::kKind, file.source + ": grasp-prediction models are not supported by this build");
+  model->grasp = std::make_shared<const GraspModel>(GraspModelData::FromFile(file));
+  return model;
 }
 
 const std::vector<std::string>& DofNames(const hp_model& model) {
   static const std::vector<std::string> none;
-  return model.estimation ? model.estimation->data().dof_names : none;
+  if (model.estimation) return model.estimation->data().dof_names;
+  if (model.grasp) return model.grasp->data().template_dof_names;
+  return none;
 }
 
 }  // namespace handpose::runtime::internal

@@ -7,11 +7,13 @@
 #include <vector>
 
 #include "handpose/runtime/estimation_model.hpp"
+#include "handpose/runtime/grasp_model.hpp"
 #include "handpose/runtime/runtime_file.hpp"
 #include "handpose/runtime/streaming_estimator.hpp"
 
 struct hp_model {
   std::shared_ptr<const handpose::runtime::EstimationModel> estimation;
+  std::shared_ptr<const handpose::runtime::GraspModel> grasp;
 };
 
 namespace handpose::runtime::internal {
