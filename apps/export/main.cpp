@@ -11,21 +11,64 @@
 #include "handpose/estimation/model_file.hpp"
 #include "handpose/estimation/session_file.hpp"
 #include "handpose/export/estimation_export.hpp"
+#include "handpose/export/grasp_export.hpp"
 #include "handpose/export/onnx_export.hpp"
+#include "handpose/prediction/weights.hpp"
 
 namespace {
 
 struct ExportConfig {
-  std::string model, format = "runtime", out, device, test_session;
+  std::string model, format = "runtime", out, device, test_session, checkpoint = "best", grasp_templates;
   int pca_components = 0;
   double pca_variance = 0.0;
 };
 
+// A handpose-train model folder (gaze and VR networks).
+void RunGrasp(const ExportConfig& c, handpose::cli::RunContext& ctx) {
+  using namespace handpose;
+  if (!c.device.empty() || !c.test_session.empty() || c.pca_components > 0 || c.pca_variance > 0)
+    throw UsageError("--device, --test-session and --pca-* apply to estimation models, not to " + c.model);
+  const prediction::TrainedModel trained = prediction::LoadTrainedModel(c.model, c.checkpoint);
+  const prediction::SequenceNetworkWeights weights = prediction::ExtractSequenceWeights(trained);
+  auto& j = ctx.summary();
+  j["model_kind"] = "grasp_prediction";
+  j["network"] = prediction::NetworkName(weights.kind);
+  j["class_names"] = weights.class_names;
+  j["sequence_length"] = weights.sequence_length;
+  if (!c.grasp_templates.empty() && c.format != "runtime")
+    throw UsageError("--grasp-templates: only the runtime format holds grasp pose templates");
+  std::int64_t bytes = 0;
+  if (c.format == "runtime") {
+    Provenance provenance = ctx.MakeProvenance();
+    provenance.AddInput(std::filesystem::path(c.model) / "model.json");
+    provenance.AddInput(std::filesystem::path(c.model) / (c.checkpoint + ".pt"));
+    exporter::GraspTemplates templates;
+    if (!c.grasp_templates.empty()) {
+      templates = exporter::ReadGraspTemplates(c.grasp_templates, weights.class_names);
+      provenance.AddInput(c.grasp_templates);
+    }
+    const auto data = exporter::ToRuntimeGrasp(weights, provenance, c.grasp_templates.empty() ? nullptr : &templates);
+    const std::vector<unsigned char> file = runtime::Serialize(data.ToFile());
+    WriteFileAtomic(c.out, std::string(file.begin(), file.end()));
+    bytes = static_cast<std::int64_t>(file.size());
+    j["templates"] = !c.grasp_templates.empty();
+  } else if (c.format == "onnx") {
+    const exporter::OnnxReport report = exporter::WriteOnnxGrasp(weights, c.out);
+    j["onnx"] = {{"opset", report.opset}, {"ir_version", report.ir_version}};
+    bytes = report.bytes;
+  } else {
+    bytes = exporter::WriteTorchScriptGrasp(weights, c.out);
+  }
+  j["bytes"] = bytes;
+  LogInfo("{}: {} network, {} classes, {} bytes ({})", c.out, prediction::NetworkName(weights.kind),
+          weights.class_names.size(), bytes, c.format);
+  ctx.AddOutput(c.format, c.out);
+}
+
 void Run(const ExportConfig& c, handpose::cli::RunContext& ctx) {
   using namespace handpose;
-  if (std::filesystem::is_directory(c.model))
-    throw UsageError("--model " + c.model + ": grasp-prediction model folders are not exported by this build yet "
-                     "(only handpose.estimation_model files)");
+  if (std::filesystem::is_directory(c.model)) return RunGrasp(c, ctx);
+  if (!c.grasp_templates.empty()) throw UsageError("--grasp-templates applies to grasp-prediction model folders");
   const estimation::EstimationModel model = estimation::ReadEstimationModel(c.model);
   auto& j = ctx.summary();
   j["model_kind"] = "estimation";
@@ -77,21 +120,30 @@ int main(int argc, char** argv) {
   static ExportConfig config;
   handpose::cli::CommandSpec spec{
       "handpose-export", "Export a trained model for applications (runtime file, ONNX).",
-      "Reads a handpose.estimation_model file (handpose-fit) and writes it for use without the training stack: "
+      "Reads a handpose.estimation_model file (handpose-fit) or a handpose-train model folder (gaze and VR "
+      "networks) and writes it for use without the training stack: "
       "--format runtime writes the self-contained, checksummed file read by libhandpose_runtime "
       "(docs/runtime-format.md): coefficients, input conventions, the touch device and the labelling pose "
       "database, optionally PCA-reduced (--pca-components / --pca-variance; --test-session reports the labelling "
-      "accuracy of the full and the exported database). --format onnx writes the encoder as an ONNX graph.",
+      "accuracy of the full and the exported database); for a network: the LSTM and dense weights, preprocessing, "
+      "class names and optional grasp pose templates (--grasp-templates). --format onnx writes the encoder or the "
+      "network as an ONNX graph, --format torchscript a network as a TorchScript module.",
       "handpose-export --model models/quadratic.h5 --format runtime --out quadratic.hprt",
       [](CLI::App& app) {
-        app.add_option("--model", config.model, "Trained model: a handpose.estimation_model file")
+        app.add_option("--model", config.model, "Trained model: a handpose.estimation_model file or a handpose-train folder")
             ->required()
             ->check(handpose::cli::ExistingPath());
-        app.add_option("--format", config.format, "runtime | onnx")
+        app.add_option("--format", config.format, "runtime | onnx | torchscript (networks only)")
             ->capture_default_str()
             ->check(CLI::IsMember({"runtime", "onnx", "torchscript"}));
         app.add_option("--out", config.out, "Output file")->required();
         app.add_option("--device", config.device, "Touch device geometry TOML ([device] table); default iPad 2")
+            ->check(handpose::cli::ExistingPath());
+        app.add_option("--checkpoint", config.checkpoint, "Model folders: best | last")
+            ->capture_default_str()
+            ->check(CLI::IsMember({"best", "last"}));
+        app.add_option("--grasp-templates", config.grasp_templates,
+                       "Model folders, runtime format: TOML with one hand pose per class (docs/runtime-format.md)")
             ->check(handpose::cli::ExistingPath());
         app.add_option("--pca-components", config.pca_components, "Reduce the labelling database to N PCA components");
         app.add_option("--pca-variance", config.pca_variance,

@@ -4,7 +4,8 @@ file(GLOB export_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp
 # GLOBAL: the imported targets are linked from apps/ and tests/ too (outside this folder).
 find_package(Protobuf REQUIRED GLOBAL)
 find_package(ONNX REQUIRED CONFIG GLOBAL)
+find_package(Torch REQUIRED)
 handpose_add_library(export
   SOURCES ${export_sources}
-  DEPS handpose::core handpose::io handpose::estimation handpose::runtime Eigen3::Eigen
-  PRIVATE_DEPS fmt::fmt onnx onnx_proto)
+  DEPS handpose::core handpose::io handpose::estimation handpose::prediction handpose::runtime Eigen3::Eigen
+  PRIVATE_DEPS fmt::fmt onnx onnx_proto PkgConfig::TOMLPP ${TORCH_LIBRARIES})

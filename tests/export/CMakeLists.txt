@@ -2,7 +2,9 @@
 if(NOT TARGET handpose::export)
   return()
 endif()
-handpose_glob_tests(export DEPS handpose::export handpose::estimation handpose::runtime handpose::io nlohmann_json::nlohmann_json)
+find_package(Torch REQUIRED)
+handpose_glob_tests(export DEPS handpose::export handpose::estimation handpose::prediction handpose::runtime handpose::io
+  nlohmann_json::nlohmann_json ${TORCH_LIBRARIES})
 foreach(t IN ITEMS test_export_python_client test_export_estimation_export)
   if(TARGET ${t})
     add_dependencies(${t} handpose_runtime_shared)

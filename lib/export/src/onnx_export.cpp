@@ -1,5 +1,7 @@
 #include "handpose/export/onnx_export.hpp"
 
+#include <fmt/format.h>
+
 #include <numbers>
 
 #include <onnx/checker.h>
@@ -9,6 +11,7 @@
 #include "handpose/core/error.hpp"
 #include "handpose/core/provenance.hpp"
 #include "handpose/core/units.hpp"
+#include "handpose/export/grasp_export.hpp"
 
 namespace handpose::exporter {
 
@@ -56,7 +59,8 @@ void AddValueInfo(onnx::ValueInfoProto* v, const std::string& name, const std::v
   auto* shape = tt->mutable_shape();
   for (auto d : dims) {
     auto* dim = shape->add_dim();
-    if (d < 0) dim->set_dim_param("N");
+    if (d == -1) dim->set_dim_param("N");
+    else if (d == -2) dim->set_dim_param("T");
     else dim->set_dim_value(d);
   }
 }
@@ -175,6 +179,161 @@ OnnxReport WriteOnnxEncoder(const estimation::EstimationModel& model, const std:
     onnx::checker::check_model(m);
   } catch (const std::exception& e) {
     throw Error(std::string("ONNX checker rejected the encoder graph: ") + e.what());
+  }
+  std::string bytes;
+  if (!m.SerializeToString(&bytes)) throw Error("ONNX: cannot serialise the model");
+  WriteFileAtomic(path, bytes);
+  return {kOnnxOpset, m.ir_version(), static_cast<std::int64_t>(bytes.size())};
+}
+
+namespace {
+
+// PyTorch stacks the gate blocks i, f, g, o; ONNX's LSTM wants i, o, f, c (c = PyTorch's g).
+std::vector<float> OnnxGateOrder(const std::vector<float>& torch_rows, int hidden, int cols) {
+  constexpr int kFromTorch[4] = {0, 3, 1, 2};
+  const auto block = static_cast<std::size_t>(hidden) * static_cast<std::size_t>(cols);
+  std::vector<float> out;
+  out.reserve(torch_rows.size());
+  for (int b : kFromTorch)
+    out.insert(out.end(), torch_rows.begin() + static_cast<std::ptrdiff_t>(b * block),
+               torch_rows.begin() + static_cast<std::ptrdiff_t>((b + 1) * block));
+  return out;
+}
+
+std::vector<float> Transposed(const std::vector<float>& m, int rows, int cols) {
+  std::vector<float> t(m.size());
+  for (int r = 0; r < rows; ++r)
+    for (int c = 0; c < cols; ++c)
+      t[static_cast<std::size_t>(c) * rows + r] = m[static_cast<std::size_t>(r) * cols + c];
+  return t;
+}
+
+}  // namespace
+
+OnnxReport WriteOnnxGrasp(const prediction::SequenceNetworkWeights& w, const std::filesystem::path& path) {
+  const int D = static_cast<int>(w.mean.size());
+  const int layers = static_cast<int>(w.lstm.size());
+  const int H = w.lstm.back().hidden;
+  const int C = static_cast<int>(w.class_names.size());
+  for (const auto& l : w.lstm)
+    if (l.hidden != H) throw Error("ONNX export: LSTM layers of different widths are not supported");
+  onnx::ModelProto m;
+  m.set_ir_version(onnx::IR_VERSION);
+  m.set_producer_name("handpose-export");
+  m.set_producer_version(ToolVersion());
+  m.set_doc_string(fmt::format("handpose {} grasp network: x (N x T x {} raw channels), h0/c0 ({} x N x {}) -> "
+                               "likelihoods (N x {}), step_likelihoods, h_n, c_n; docs/runtime-format.md",
+                               prediction::NetworkName(w.kind), D, layers, H, C));
+  auto* opset = m.add_opset_import();
+  opset->set_domain("");
+  opset->set_version(kOnnxOpset);
+  const auto join = [](const std::vector<std::string>& v) {
+    std::string s;
+    for (const auto& x : v) s += (s.empty() ? "" : ",") + x;
+    return s;
+  };
+  const std::pair<std::string, std::string> props[] = {
+      {"network", prediction::NetworkName(w.kind)},
+      {"class_names", join(w.class_names)},
+      {"channel_names", join(w.channel_names)},
+      {"sequence_length", std::to_string(w.sequence_length)}};
+  for (const auto& [k, v] : props) {
+    auto* p = m.add_metadata_props();
+    p->set_key(k);
+    p->set_value(v);
+  }
+  onnx::GraphProto* g = m.mutable_graph();
+  g->set_name("handpose_grasp");
+  AddValueInfo(g->add_input(), "x", {-1, -2, D});
+  AddValueInfo(g->add_input(), "h0", {layers, -1, H});
+  AddValueInfo(g->add_input(), "c0", {layers, -1, H});
+  AddValueInfo(g->add_output(), "likelihoods", {-1, C});
+  AddValueInfo(g->add_output(), "step_likelihoods", {-1, -2, C});
+  AddValueInfo(g->add_output(), "h_n", {layers, -1, H});
+  AddValueInfo(g->add_output(), "c_n", {layers, -1, H});
+
+  AddTensor(g, "mean", {D}, w.mean);
+  AddTensor(g, "std", {D}, w.stddev);
+  AddNode(g, "Sub", {"x", "mean"}, {"centred"});
+  std::string z = "z";
+  AddNode(g, "Div", {"centred", "std"}, {z});
+  if (w.valid_channel >= 0) {
+    // A frame without gaze (valid != 1) enters as zeros, whatever its other channels hold.
+    AddInt64Tensor(g, "valid_index", {1}, {w.valid_channel});
+    AddIntAttr(AddNode(g, "Gather", {"x", "valid_index"}, {"valid"}), "axis", 2);  // N x T x 1
+    AddTensor(g, "one", {}, {1.0f});
+    AddTensor(g, "zero", {}, {0.0f});
+    AddNode(g, "Equal", {"valid", "one"}, {"has_gaze"});
+    AddNode(g, "Where", {"has_gaze", "z", "zero"}, {"z_masked"});
+    z = "z_masked";
+  }
+  auto* to_time_major = AddNode(g, "Transpose", {z}, {"x_tnd"});  // ONNX LSTM (opset 13): T x N x D
+  {
+    auto* a = to_time_major->add_attribute();
+    a->set_name("perm");
+    a->set_type(onnx::AttributeProto::INTS);
+    for (int v : {1, 0, 2}) a->add_ints(v);
+  }
+  AddInt64Tensor(g, "axis0", {1}, {0});
+  AddInt64Tensor(g, "axis1", {1}, {1});
+  std::string input = "x_tnd";
+  std::vector<std::string> h_parts, c_parts;
+  for (int l = 0; l < layers; ++l) {
+    const auto& L = w.lstm[static_cast<std::size_t>(l)];
+    const std::string p = fmt::format("lstm{}_", l);
+    AddTensor(g, p + "W", {1, 4 * H, L.input}, OnnxGateOrder(L.w_ih, H, L.input));
+    AddTensor(g, p + "R", {1, 4 * H, H}, OnnxGateOrder(L.w_hh, H, H));
+    std::vector<float> bias = OnnxGateOrder(L.b_ih, H, 1);
+    const std::vector<float> rb = OnnxGateOrder(L.b_hh, H, 1);
+    bias.insert(bias.end(), rb.begin(), rb.end());
+    AddTensor(g, p + "B", {1, 8 * H}, bias);
+    AddInt64Tensor(g, p + "index", {1}, {l});
+    AddIntAttr(AddNode(g, "Gather", {"h0", p + "index"}, {p + "h0"}), "axis", 0);  // 1 x N x H
+    AddIntAttr(AddNode(g, "Gather", {"c0", p + "index"}, {p + "c0"}), "axis", 0);
+    auto* lstm = AddNode(g, "LSTM", {input, p + "W", p + "R", p + "B", "", p + "h0", p + "c0"},
+                         {p + "Y", p + "Y_h", p + "Y_c"});
+    AddIntAttr(lstm, "hidden_size", H);
+    AddNode(g, "Squeeze", {p + "Y", "axis1"}, {p + "out"});  // T x 1 x N x H -> T x N x H
+    input = p + "out";
+    h_parts.push_back(p + "Y_h");
+    c_parts.push_back(p + "Y_c");
+  }
+  AddIntAttr(AddNode(g, "Concat", h_parts, {"h_n"}), "axis", 0);
+  AddIntAttr(AddNode(g, "Concat", c_parts, {"c_n"}), "axis", 0);
+  auto* to_batch_major = AddNode(g, "Transpose", {input}, {"hidden_ntd"});  // N x T x H
+  {
+    auto* a = to_batch_major->add_attribute();
+    a->set_name("perm");
+    a->set_type(onnx::AttributeProto::INTS);
+    for (int v : {1, 0, 2}) a->add_ints(v);
+  }
+  // The head on every step's hidden state (MatMul broadcasts over N x T); the last step of
+  // the last layer is Y_h.
+  AddNode(g, "Squeeze", {h_parts.back(), "axis0"}, {"hidden_last"});  // N x H
+  for (const std::string& which : {std::string("step"), std::string("last")}) {
+    std::string a = which == "step" ? "hidden_ntd" : "hidden_last";
+    for (std::size_t l = 0; l < w.head.size(); ++l) {
+      const auto& d = w.head[l];
+      const std::string p = fmt::format("dense{}_", l);
+      if (which == "step") {
+        AddTensor(g, p + "weight_t", {d.input, d.output}, Transposed(d.weight, d.output, d.input));
+        AddTensor(g, p + "bias", {d.output}, d.bias);
+      }
+      AddNode(g, "MatMul", {a, p + "weight_t"}, {which + "_" + p + "mm"});
+      AddNode(g, "Add", {which + "_" + p + "mm", p + "bias"}, {which + "_" + p + "out"});
+      a = which + "_" + p + "out";
+      if (l + 1 < w.head.size()) {
+        AddNode(g, "Relu", {a}, {a + "_relu"});
+        a += "_relu";
+      }
+    }
+    AddIntAttr(AddNode(g, "Softmax", {a}, {which == "step" ? "step_likelihoods" : "likelihoods"}), "axis", -1);
+  }
+
+  try {
+    onnx::checker::check_model(m);
+  } catch (const std::exception& e) {
+    throw Error(std::string("ONNX checker rejected the grasp network graph: ") + e.what());
   }
   std::string bytes;
   if (!m.SerializeToString(&bytes)) throw Error("ONNX: cannot serialise the model");
