@@ -5,12 +5,15 @@
 #pragma once
 
 #include <cmath>
+#include <functional>
 #include <map>
 #include <memory>
 
 #include "handpose/prediction/train.hpp"
 #include "handpose/prediction/weights.hpp"
 #include "prediction/toy_grasps.hpp"
+#include <gtest/gtest.h>
+
 #include "testing/testing.hpp"
 
 namespace handpose::exporter::test {
@@ -94,6 +97,80 @@ inline std::vector<int> TrialStarts(const io::GraspSamples& s) {
     if (i == 0 || s.trial[i] != s.trial[i - 1]) starts.push_back(static_cast<int>(i));
   starts.push_back(static_cast<int>(s.trial.size()));
   return starts;
+}
+
+// An exported network run outside libtorch (ONNX Runtime, a reloaded TorchScript module):
+// x (N x T x D raw channels), h0, c0 (layers x N x H) -> likelihoods (N x C),
+// step_likelihoods (N x T x C), h_n, c_n; all row-major float.
+struct Tensor {
+  std::vector<std::int64_t> dims;
+  std::vector<float> data;
+};
+struct ExportedOutputs {
+  Tensor likelihoods, step_likelihoods, h_n, c_n;
+};
+using ExportedRunner = std::function<ExportedOutputs(const Tensor& x, const Tensor& h0, const Tensor& c0)>;
+
+// Three calls, each compared with libtorch: (1) the first half of every trial from zero
+// states: step likelihoods = streaming, last = streaming at the half; (2) the second halves
+// from (1)'s h_n, c_n: the state carried across calls = streaming; (3) every full window
+// (L frames) from zero states = the trained windowed model. Returns the largest difference.
+inline double CheckExported(const TrainedGrasp& t, float invalid_fill, const ExportedRunner& run, double tol) {
+  const Eigen::MatrixXf x = RawChannels(t, invalid_fill);
+  const auto starts = TrialStarts(t.data);
+  const auto trials = static_cast<std::int64_t>(starts.size() - 1);
+  const std::int64_t len = starts[1] - starts[0], half = len / 2, D = x.cols();
+  const std::int64_t layers = static_cast<std::int64_t>(t.weights.lstm.size()), H = t.weights.lstm[0].hidden;
+  const std::int64_t C = static_cast<std::int64_t>(t.weights.class_names.size()), L = t.weights.sequence_length;
+  for (std::int64_t k = 0; k < trials; ++k) EXPECT_EQ(starts[k + 1] - starts[k], len) << "toy trials of one length";
+  double worst = 0;
+  auto check = [&](float got, float want, const std::string& what) {
+    worst = std::max(worst, static_cast<double>(std::abs(got - want)));
+    EXPECT_NEAR(got, want, tol) << what;
+  };
+  auto sequences = [&](const std::vector<std::pair<int, int>>& ranges) {  // [begin, end) rows
+    Tensor b;
+    const auto T = static_cast<std::int64_t>(ranges[0].second - ranges[0].first);
+    b.dims = {static_cast<std::int64_t>(ranges.size()), T, D};
+    for (const auto& [begin, end] : ranges)
+      for (int i = begin; i < end; ++i)
+        for (std::int64_t d = 0; d < D; ++d) b.data.push_back(x(i, d));
+    return b;
+  };
+  const Tensor zeros{{layers, trials, H}, std::vector<float>(static_cast<std::size_t>(layers * trials * H), 0.0f)};
+  for (int part = 0; part < 2; ++part) {
+    std::vector<std::pair<int, int>> ranges;
+    for (std::int64_t k = 0; k < trials; ++k)
+      ranges.emplace_back(starts[k] + static_cast<int>(part * half), starts[k] + static_cast<int>(part == 0 ? half : len));
+    static ExportedOutputs first;
+    const ExportedOutputs out = part == 0 ? run(sequences(ranges), zeros, zeros) : run(sequences(ranges), first.h_n, first.c_n);
+    if (part == 0) first = out;
+    const std::int64_t T = ranges[0].second - ranges[0].first;
+    EXPECT_EQ(out.step_likelihoods.dims, (std::vector<std::int64_t>{trials, T, C}));
+    EXPECT_EQ(out.h_n.dims, (std::vector<std::int64_t>{layers, trials, H}));
+    if (out.step_likelihoods.data.size() != static_cast<std::size_t>(trials * T * C)) return 1e9;
+    for (std::int64_t k = 0; k < trials; ++k)
+      for (std::int64_t s = 0; s < T; ++s)
+        for (std::int64_t c = 0; c < C; ++c) {
+          const int row = ranges[static_cast<std::size_t>(k)].first + static_cast<int>(s);
+          check(out.step_likelihoods.data[static_cast<std::size_t>((k * T + s) * C + c)], t.streaming(row, c),
+                "part " + std::to_string(part) + " frame " + std::to_string(row));
+          if (s == T - 1) check(out.likelihoods.data[static_cast<std::size_t>(k * C + c)], t.streaming(row, c), "last step");
+        }
+  }
+  std::vector<std::pair<int, int>> windows;
+  for (std::int64_t k = 0; k < trials; ++k)
+    for (int end = starts[k] + static_cast<int>(L); end <= starts[k + 1]; ++end) windows.emplace_back(end - static_cast<int>(L), end);
+  const auto n = static_cast<std::int64_t>(windows.size());
+  const Tensor wz{{layers, n, H}, std::vector<float>(static_cast<std::size_t>(layers * n * H), 0.0f)};
+  const ExportedOutputs out = run(sequences(windows), wz, wz);
+  EXPECT_EQ(out.likelihoods.dims, (std::vector<std::int64_t>{n, C}));
+  if (out.likelihoods.data.size() != static_cast<std::size_t>(n * C)) return 1e9;
+  for (std::int64_t w = 0; w < n; ++w)
+    for (std::int64_t c = 0; c < C; ++c)
+      check(out.likelihoods.data[static_cast<std::size_t>(w * C + c)], t.windowed(windows[static_cast<std::size_t>(w)].second - 1, c),
+            "window ending at frame " + std::to_string(windows[static_cast<std::size_t>(w)].second - 1));
+  return worst;
 }
 
 }  // namespace handpose::exporter::test
