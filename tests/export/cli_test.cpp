@@ -5,6 +5,7 @@
 
 #include "handpose/estimation/session_file.hpp"
 #include "handpose_runtime.h"
+#include "trained_grasp_model.hpp"
 #include "trained_model.hpp"
 
 namespace handpose::exporter {
@@ -57,6 +58,55 @@ TEST(ExportCli, BadInputIsAClearError) {
                                           "--format", "torchscript"});
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("runtime or onnx"), std::string::npos) << r.err;
+}
+
+TEST(ExportCli, ExportsATrainedNetworkFolderInEveryFormat) {
+  const auto& t = test::GetTrainedGrasp(prediction::NetworkKind::kGaze);
+  testing::TempDir dir;
+  testing::WriteText(dir / "templates.toml",
+                     "dof_names = ['root_rz', 'index_mcp_flex']\nwraps = [1, 0]\n[poses]\n"
+                     "idle = [0.0, 0.0]\ngrasp1 = [0.5, 1.2]\ngrasp2 = [-0.5, 0.4]\n");
+  auto r = testing::RunApp("handpose-export", {"--model", t.dir.string(), "--checkpoint", "last", "--out",
+                                               (dir / "g.hprt").string(), "--grasp-templates",
+                                               (dir / "templates.toml").string(), "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["model_kind"], "grasp_prediction");
+  EXPECT_EQ(j["network"], "gaze");
+  EXPECT_EQ(j["bytes"].get<std::uintmax_t>(), std::filesystem::file_size(dir / "g.hprt"));
+  hp_model* model = nullptr;
+  ASSERT_EQ(hp_model_load((dir / "g.hprt").c_str(), &model), HP_OK) << hp_last_error();
+  EXPECT_EQ(hp_model_kind(model), HP_KIND_GRASP_PREDICTION);
+  EXPECT_EQ(hp_model_num_classes(model), 3);
+  EXPECT_STREQ(hp_model_channel_name(model, 2), "gaze_valid");
+  EXPECT_EQ(hp_model_num_dofs(model), 2);
+  hp_predictor* p = nullptr;
+  ASSERT_EQ(hp_predictor_create(model, HP_PREDICT_STREAMING, &p), HP_OK);
+  const float sample[3] = {t.data.gaze_rel(0, 0), t.data.gaze_rel(0, 1), 1.0f};
+  float like[3];
+  ASSERT_EQ(hp_predictor_update(p, sample, 3, like, 3), HP_OK);
+  for (int c = 0; c < 3; ++c) EXPECT_NEAR(like[c], t.streaming(0, c), 1e-5);  // the "last" checkpoint
+  double pose[2];
+  EXPECT_EQ(hp_predictor_grasp_pose(p, pose, 2), HP_OK);
+  hp_predictor_free(p);
+  hp_model_free(model);
+  for (const char* format : {"onnx"}) {  // torchscript: torchscript_export_test (process starts are slow)
+    r = testing::RunApp("handpose-export", {"--model", t.dir.string(), "--format", format, "--out",
+                                            (dir / (std::string("g.") + format)).string()});
+    ASSERT_EQ(r.exit_code, 0) << format << ": " << r.err;
+    EXPECT_GT(std::filesystem::file_size(dir / (std::string("g.") + format)), 1000u);
+  }
+  // Bad input: templates for another class set, a folder without model.json.
+  testing::WriteText(dir / "bad.toml", "dof_names = ['a']\n[poses]\nidle = [0.0]\npower = [1.0]\n");
+  r = testing::RunApp("handpose-export", {"--model", t.dir.string(), "--out", (dir / "x.hprt").string(),
+                                          "--grasp-templates", (dir / "bad.toml").string()});
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.err.find("bad.toml"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir / "x.hprt"));
+  std::filesystem::create_directories(dir / "empty");
+  r = testing::RunApp("handpose-export", {"--model", (dir / "empty").string(), "--out", (dir / "x.hprt").string()});
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.err.find("model.json"), std::string::npos) << r.err;
 }
 
 }  // namespace
