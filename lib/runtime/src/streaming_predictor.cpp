@@ -7,12 +7,6 @@
 
 namespace handpose::runtime {
 
-namespace {
-
-inline float Sigmoid(float x) { return 1.0f / (1.0f + std::exp(-x)); }
-
-}  // namespace
-
 StreamingPredictor::StreamingPredictor(std::shared_ptr<const GraspModel> model, PredictionMode mode)
     : model_(std::move(model)), mode_(mode) {
   if (!model_) throw RuntimeError(Status::kInvalidArgument, "StreamingPredictor: null model");
@@ -66,14 +60,13 @@ void StreamingPredictor::Step(const LstmLayerData& layer, const float* projected
   auto gates = gates_.head(4 * H);
   gates.noalias() = layer.w_hh * h;
   gates += Eigen::Map<const Eigen::VectorXf>(projected_input, 4 * H);
-  for (Eigen::Index k = 0; k < H; ++k) {
-    const float i = Sigmoid(gates[k]);
-    const float f = Sigmoid(gates[H + k]);
-    const float g = std::tanh(gates[2 * H + k]);
-    const float o = Sigmoid(gates[3 * H + k]);
-    c[k] = f * c[k] + i * g;
-    h[k] = o * std::tanh(c[k]);
-  }
+  // Vectorised activations: 5H transcendentals per step would otherwise cost more than the
+  // matrix-vector product (Eigen's float logistic/tanh are accurate to a few ulp).
+  gates.head(2 * H).array() = gates.head(2 * H).array().logistic();  // i, f
+  gates.segment(2 * H, H).array() = gates.segment(2 * H, H).array().tanh();  // g
+  gates.tail(H).array() = gates.tail(H).array().logistic();  // o
+  c.array() = gates.segment(H, H).array() * c.array() + gates.head(H).array() * gates.segment(2 * H, H).array();
+  h.array() = gates.tail(H).array() * c.array().tanh();
 }
 
 void StreamingPredictor::Head(const Eigen::VectorXf& h) {
