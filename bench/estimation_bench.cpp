@@ -7,6 +7,7 @@
 #include "handpose/estimation/encoding_estimator.hpp"
 #include "handpose/estimation/model_file.hpp"
 #include "handpose/estimation/nn_estimator.hpp"
+#include "handpose/estimation/quadratic_kernel.hpp"
 #include "handpose/estimation/synergy_ik.hpp"
 #include "synthetic_session.hpp"
 
@@ -60,6 +61,34 @@ void BM_Evaluate(benchmark::State& state) {
   state.SetLabel(std::string(EncodingName(encoding)) + " 48 x " + std::to_string(NumFeatures(encoding)));
 }
 BENCHMARK(BM_Evaluate)->Arg(0)->Arg(1)->Arg(2);
+
+// The quadratic kernels one by one (0 portable, 1 AVX2+FMA), and the Eigen path that
+// Evaluate used before the kernels (ExpandFeatures + matrix-vector product).
+void BM_EvaluateQuadraticKernel(benchmark::State& state) {
+  const int which = static_cast<int>(state.range(0));
+  const auto kernel = which == 1 ? QuadraticKernel::kAvx2Fma : QuadraticKernel::kPortable;
+  if (which == 1 && !Avx2FmaAvailable()) {
+    state.SkipWithError("no AVX2+FMA");
+    return;
+  }
+  handpose::Rng rng(1);
+  Eigen::MatrixXd c(48, 136);
+  for (Eigen::Index i = 0; i < c.size(); ++i) c.data()[i] = rng.Normal();
+  Eigen::VectorXd u(15), q(48), phi(136);
+  for (int i = 0; i < 15; ++i) u[i] = rng.Uniform(-1, 3);
+  for (auto _ : state) {
+    if (which == 2) {
+      ExpandFeatures(Encoding::kQuadratic, u, phi);
+      q.noalias() = c * phi;
+    } else {
+      EvaluateQuadratic(kernel, u.data(), c.data(), 48, q.data());
+    }
+    benchmark::DoNotOptimize(q.data());
+    u[0] += 1e-9;
+  }
+  state.SetLabel(which == 2 ? "eigen (before)" : QuadraticKernelName(kernel));
+}
+BENCHMARK(BM_EvaluateQuadraticKernel)->Arg(0)->Arg(1)->Arg(2);
 
 void BM_FitQuadratic(benchmark::State& state) {
   auto& d = Data();

@@ -1,6 +1,7 @@
 #include "estimation_command.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <filesystem>
 #include <optional>
 
@@ -41,6 +42,7 @@ struct EstimationConfig {
   double lifted_value_in = -1.0;
   double ridge = 0.0;
   double translation_scale_per_cm = 0.01;
+  double min_combination_share = 0.01;
   std::string nn_method = "kdtree";
 };
 
@@ -83,6 +85,19 @@ json Stats(const std::vector<double>& x) {
 }
 
 std::string Num(double v, int decimals) { return report::FormatNumber(v, decimals); }
+
+// "T+I+M" for a down mask (bit f = finger f).
+std::string CombinationName(int mask) {
+  static constexpr const char* kLetters[] = {"T", "I", "M", "R", "L"};
+  std::string out;
+  for (int f = 0; f < estimation::kFingers; ++f)
+    if ((mask >> f) & 1) out += (out.empty() ? "" : "+") + std::string(kLetters[f]);
+  return out.empty() ? "none" : out;
+}
+
+int FramesWith(const EvaluationResult& r, int k) {
+  return static_cast<int>(std::count(r.num_contacts.begin(), r.num_contacts.end(), k));
+}
 
 // Accuracy (fraction) of frames with k contacts; nullopt when there are none.
 std::optional<double> Accuracy(const EvaluationResult& r, const MethodResult& m, const char* mode, int k) {
@@ -211,7 +226,8 @@ std::vector<Finding> CheckFindings(const EvaluationResult& r) {
       const auto acc = Accuracy(r, *quad, kLabelsEstimated, 5);
       if (acc) {
         f.reproduced = *acc >= 0.98;
-        f.detail = fmt::format("quadratic five-finger accuracy {:.2f} % (thesis 99.88 %)", 100 * *acc);
+        f.detail = fmt::format("quadratic five-finger accuracy {:.2f} % over {} test frames (thesis 99.88 %)", 100 * *acc,
+                               FramesWith(r, 5));
       } else {
         f.detail = "no five-finger frame in the test set";
       }
@@ -229,6 +245,43 @@ std::vector<Finding> CheckFindings(const EvaluationResult& r) {
     out.push_back(f);
   }
   return out;
+}
+
+// Why the quadratic encoding can lose to the linear one, with this run's numbers: a fit
+// that is better within the training distribution (random held-out training frames) but
+// worse on the other session is a generalisation gap, not a fitting error.
+std::string QuadraticVsLinear(const EvaluationResult& r) {
+  const MethodResult* quad = r.Find("quadratic");
+  const MethodResult* lin = r.Find("linear");
+  if (quad == nullptr || lin == nullptr || !r.holdout.contains("quadratic") || !r.holdout.contains("linear")) return "";
+  const auto qa = MeanOf(quad, kLabelsGiven, true), la = MeanOf(lin, kLabelsGiven, true);
+  const auto qd = MeanOf(quad, kLabelsGiven, false), ld = MeanOf(lin, kLabelsGiven, false);
+  if (!qa || !la || !qd || !ld) return "";
+  const auto& hq = r.holdout.at("quadratic");
+  const auto& hl = r.holdout.at("linear");
+  std::string md = "\n### Quadratic vs linear encoding\n\n";
+  md += fmt::format("Labels given, test session: quadratic {:.3f} cm / {:.3f} deg, linear {:.3f} cm / {:.3f} deg. "
+                    "Refitted on a random {} training frames and scored on {} held-out training frames (same trials, same "
+                    "hand shapes): quadratic {:.3f} cm / {:.3f} deg, linear {:.3f} cm / {:.3f} deg.\n\n",
+                    *qd, *qa, *ld, *la, hq.train_frames, hq.holdout_frames, hq.wrist_cm, hq.joint_angle_deg, hl.wrist_cm,
+                    hl.joint_angle_deg);
+  const bool quad_better_inside = hq.joint_angle_deg < hl.joint_angle_deg && hq.wrist_cm < hl.wrist_cm;
+  const bool quad_worse_outside = *qa > *la || *qd > *ld;
+  if (quad_better_inside && quad_worse_outside) {
+    md += "The quadratic fit is the better one within the training distribution and the worse one on the other session: "
+          "a generalisation gap, not a fitting error (the fit itself is checked against numpy's lstsq in the tests). "
+          "A training session holds few independent hand shapes: each trial keeps one while its contacts scrub (the "
+          "thesis's protocol: 41 trials, 4-5 per finger combination), so a combination's quadratic terms are fitted to a "
+          "handful of shapes and extrapolate between and beyond them, while the linear map cannot bend away. The leftmost-contact origin adds to it: when the hand turns so that another finger becomes "
+          "leftmost, every relative position jumps to a region that training may cover with few frames. The per-combination "
+          "table above shows where the gap comes from. See docs/estimation.md for the leave-one-trial-out check.\n";
+  } else if (!quad_worse_outside) {
+    md += "The quadratic encoding is at least as good as the linear one on the test session.\n";
+  } else {
+    md += "The quadratic encoding is worse than the linear one even on held-out training frames; that would point to a "
+          "fitting problem rather than to generalisation.\n";
+  }
+  return md;
 }
 
 void WriteReport(const EstimationConfig& c, const EvaluationResult& r, const estimation::PoseLayout& layout,
@@ -249,12 +302,15 @@ void WriteReport(const EstimationConfig& c, const EvaluationResult& r, const est
     report::Table t;
     t.caption = "Table 4.2: finger labelling accuracy (%) per number of fingers in contact, labels estimated every frame";
     t.label = "tab:estimation-4.2";
-    t.header = {"Method", "2 fingers", "3 fingers", "4 fingers", "5 fingers", "All", "Thesis 2", "Thesis 3", "Thesis 4", "Thesis 5"};
+    t.header = {"Method"};
+    for (int k : {2, 3, 4, 5}) t.header.push_back(fmt::format("{} fingers (n = {})", k, FramesWith(r, k)));
+    t.header.push_back(fmt::format("All (n = {})", r.frames.size()));
+    t.header.insert(t.header.end(), {"Thesis 2", "Thesis 3", "Thesis 4", "Thesis 5"});
     for (const auto& m : r.methods) {
       std::vector<std::string> row = {DisplayName(m.name)};
       for (int k : {2, 3, 4, 5, 0}) {
         const auto a = Accuracy(r, m, kLabelsEstimated, k);
-        row.push_back(a ? Num(100 * *a, 2) : "n/a");
+        row.push_back(a ? Num(100 * *a, 2) : "no test frames");
       }
       const auto it = kThesis42.find(m.name);
       for (int k = 0; k < 4; ++k) row.push_back(it == kThesis42.end() ? "—" : Num(it->second[k], 2));
@@ -298,6 +354,32 @@ void WriteReport(const EstimationConfig& c, const EvaluationResult& r, const est
                 Num(s.at(kLabelsGiven).joint_angle_deg, 4)});
     }
     tables.emplace_back("table_smoothness", t);
+  }
+  {
+    // Not in the thesis: where each method's error comes from (labels given).
+    report::Table t;
+    t.caption = "Errors per finger combination, labels given: wrist distance (cm) / mean joint-angle error (deg)";
+    t.label = "tab:estimation-combinations";
+    t.header = {"Combination", "Training frames", "Test frames"};
+    for (const auto& m : r.methods) t.header.push_back(DisplayName(m.name));
+    std::map<int, std::vector<std::size_t>> rows_of;
+    for (std::size_t i = 0; i < r.down_mask.size(); ++i) rows_of[r.down_mask[i]].push_back(i);
+    for (const auto& [mask, rows] : rows_of) {
+      const auto it = r.train_combination_frames.find(mask);
+      std::vector<std::string> row = {CombinationName(mask), std::to_string(it == r.train_combination_frames.end() ? 0 : it->second),
+                                      std::to_string(rows.size())};
+      for (const auto& m : r.methods) {
+        const auto& mr = m.modes.at(kLabelsGiven);
+        double d = 0, a = 0;
+        for (std::size_t i : rows) {
+          d += mr.wrist_cm[i];
+          a += mr.joint_angle_deg[i];
+        }
+        row.push_back(Num(d / static_cast<double>(rows.size()), 2) + " / " + Num(a / static_cast<double>(rows.size()), 2));
+      }
+      t.AddRow(row);
+    }
+    tables.emplace_back("table_combinations", t);
   }
   for (const auto& [stem, table] : tables)
     for (const auto& p : report::WriteTable(table, dir, stem)) ctx.AddOutput(stem + fs::path(p).extension().string(), p.string());
@@ -400,6 +482,11 @@ void WriteReport(const EstimationConfig& c, const EvaluationResult& r, const est
       jm["fit"] = {{"num_samples", s.num_samples}, {"num_features", s.num_features}, {"numerical_rank", s.numerical_rank},
                    {"condition_number", s.condition_number}, {"train_rmse_mean", s.train_rmse.mean()}};
     }
+    if (r.holdout.contains(m.name)) {
+      const auto& h = r.holdout.at(m.name);
+      jm["training_holdout"] = {{"fit_frames", h.train_frames}, {"holdout_frames", h.holdout_frames},
+                                {"wrist_distance_cm", {{"mean", h.wrist_cm}}}, {"joint_angle_deg", {{"mean", h.joint_angle_deg}}}};
+    }
   }
   json thesis;
   for (const auto& [m, row] : kThesis41a)
@@ -432,19 +519,44 @@ void WriteReport(const EstimationConfig& c, const EvaluationResult& r, const est
   if (c.loto) md += fmt::format("- leave-one-trial-out within the training session: {} folds\n", r.num_folds);
   else md += fmt::format("- test: `{}`{}\n", c.test,
                          experiment.contains("test_written_by") ? " (written by " + experiment["test_written_by"].get<std::string>() + ")" : "");
-  md += fmt::format("- evaluated frames: {} (left out: {} with fewer than 2 contacts, {} with a finger combination absent "
-                    "from training — the thesis removed the same kinds of frames)\n",
+  md += fmt::format("- evaluated frames: {} (left out: {} with fewer than 2 contacts, {} with a finger combination not "
+                    "recorded in training — the thesis removed the same kinds of frames)\n",
                     r.frames.size(), r.skipped_too_few_contacts, r.skipped_unseen_combination);
-  std::map<int, int> per_k;
-  for (int k : r.num_contacts) ++per_k[k];
-  md += "- frames per number of contacts:";
-  for (const auto& [k, count] : per_k) md += fmt::format(" {}: {};", k, count);
+  {
+    int train_contact_frames = 0;
+    for (const auto& [mask, count] : r.train_combination_frames) train_contact_frames += count;
+    std::string recorded, transient;
+    for (const auto& [mask, count] : r.train_combination_frames) {
+      if (std::popcount(static_cast<unsigned>(mask)) < 2) continue;
+      const bool kept = count >= c.min_combination_share * train_contact_frames;
+      (kept ? recorded : transient) += fmt::format(" {} ({});", CombinationName(mask), count);
+    }
+    md += fmt::format("- training combinations (>= 2 fingers) counted as recorded (at least {:.1f} % of the {} training frames "
+                      "with contact; frames in parentheses):{}\n",
+                      100 * c.min_combination_share, train_contact_frames, recorded.empty() ? " none" : recorded);
+    if (!transient.empty())
+      md += "- combinations seen in training only in passing (staggered landings and lift-offs), so their test frames are "
+            "left out:" + transient + "\n";
+    if (!r.skipped_combination_frames.empty()) {
+      md += "- test frames left out per combination:";
+      for (const auto& [mask, count] : r.skipped_combination_frames) md += fmt::format(" {} {};", CombinationName(mask), count);
+      md += "\n";
+    }
+  }
+  md += "- evaluated frames per number of contacts:";
+  for (int k = 2; k <= 5; ++k) md += fmt::format(" {}: {};", k, FramesWith(r, k));
   md += "\n";
+  for (int k = 2; k <= 5; ++k)
+    if (FramesWith(r, k) == 0)
+      md += fmt::format("- **no evaluated test frame has {} contacts**: the {}-finger column of Table 4.2 reads \"no test "
+                        "frames\" and nothing is concluded about {}-finger labelling from this run.\n", k, k, k);
   if (!r.explained_variance.empty()) {
     md += "- PCB IK synergies, variance explained by 3k-3 components (thesis: 68 / 87 / 94 / 97 %):";
     for (const auto& [k, v] : r.explained_variance) md += fmt::format(" {} contacts {:.1f} %;", k, 100 * v);
     md += "\n";
   }
+  md += "- SEMs treat frames as independent; consecutive frames (60 Hz) of one gesture are strongly correlated, so the "
+        "real uncertainty is larger, and a test session with few gestures is dominated by a few hand shapes.\n";
   md += "\nThe thesis's numbers come from its Vicon + iPad sessions (7,083 training postures, 2,538 test frames, "
         "an i7-2600); ours come from the sessions above and this machine, so compare orderings and ratios, not "
         "absolute values.\n\n";
@@ -458,6 +570,7 @@ void WriteReport(const EstimationConfig& c, const EvaluationResult& r, const est
     const std::string verdict = !f.reproduced ? "NOT EVALUATED" : (*f.reproduced ? "REPRODUCED" : "NOT REPRODUCED");
     md += fmt::format("- **{}** — {}. {}\n", verdict, f.claim, f.detail.empty() ? "(method not run)" : f.detail + ".");
   }
+  md += QuadraticVsLinear(r);
   md += "\nA finding that does not reproduce is reported as it is; no method was tuned towards a finding. Criteria "
         "stated in the findings (>= 98 %, >= 100x) were fixed before any run. Where a finding fails, the numbers above "
         "say by how much; typical reasons are the data (how the test motions differ from the training motions, how "
@@ -514,6 +627,8 @@ void Run(const EstimationConfig& c, cli::RunContext& ctx) {
   options.pose_space.translation_scale_per_cm = c.translation_scale_per_cm;
   options.pose_space.method = c.nn_method == "brute_force" ? estimation::NnMethod::kBruteForce : estimation::NnMethod::kKdTree;
   options.pcb.iterations = c.pcb_iterations;
+  options.min_combination_share = c.min_combination_share;
+  options.seed = ctx.common().seed;
   options.timing_repeats = c.timing_repeats;
   options.trace_iterations = c.trace_iterations;
   options.trace_frames = c.trace_frames;
@@ -524,7 +639,8 @@ void Run(const EstimationConfig& c, cli::RunContext& ctx) {
   provenance.AddInput(c.train);
   provenance.AddInput(c.hand_model);
   json experiment = {{"train", c.train}, {"loto", c.loto}, {"hand_model", c.hand_model}, {"methods", c.methods},
-                     {"pcb_iterations", c.pcb_iterations}, {"lifted_value_in", c.lifted_value_in}};
+                     {"pcb_iterations", c.pcb_iterations}, {"lifted_value_in", c.lifted_value_in},
+                     {"min_combination_share", c.min_combination_share}};
   if (const auto by = WrittenBy(c.train); !by.empty()) experiment["train_written_by"] = by;
   EvaluationResult result;
   if (c.loto) {
@@ -568,6 +684,9 @@ cli::CommandSpec EstimationCommand() {
             app.add_option("--lifted-value", config.lifted_value_in, "Encodings' input value of a lifted finger (in)")->capture_default_str();
             app.add_option("--ridge", config.ridge, "Ridge lambda for the encodings")->capture_default_str()->check(CLI::NonNegativeNumber);
             app.add_option("--translation-scale", config.translation_scale_per_cm, "Labelling pose space: weight of 1 cm vs 1 rad")->capture_default_str();
+            app.add_option("--min-combination-share", config.min_combination_share,
+                           "A training finger combination counts as recorded from this share of the training contact frames")
+                ->capture_default_str()->check(CLI::Range(0.0, 0.99));
             app.add_option("--nn-method", config.nn_method, "Pose-database search: kdtree | brute_force")->capture_default_str()->check(
                 CLI::IsMember({"kdtree", "brute_force"}));
           },

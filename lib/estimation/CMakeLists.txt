@@ -6,3 +6,11 @@ handpose_add_library(estimation
   SOURCES ${estimation_sources}
   DEPS handpose::core handpose::kinematics handpose::io Eigen3::Eigen
   PRIVATE_DEPS Ceres::ceres)
+# The quadratic encoding's AVX2+FMA kernel: only this file is compiled for those
+# extensions, and quadratic_kernel.cpp calls it after a run-time CPU check, so the library
+# still runs on baseline x86-64.
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64" AND CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/quadratic_kernel_avx2.cpp
+                              PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma")
+  target_compile_definitions(handpose_estimation PRIVATE HANDPOSE_ESTIMATION_AVX2_KERNEL=1)
+endif()

@@ -10,6 +10,7 @@
 #include "handpose/core/error.hpp"
 #include "handpose/core/logging.hpp"
 #include "handpose/core/progress.hpp"
+#include "handpose/core/rng.hpp"
 #include "handpose/core/units.hpp"
 #include "handpose/estimation/model_file.hpp"
 #include "handpose/estimation/nn_estimator.hpp"
@@ -23,6 +24,9 @@ std::string EvaluationOptions::Validate() const {
     if (!known.contains(m)) return "methods: unknown method '" + m + "' (expected linear, quadratic, cubic, nn, pcb_ik, ceres_ik)";
   if (timing_repeats < 0 || timing_frames < 1) return "timing: repeats must be >= 0 and frames >= 1";
   if (pcb.iterations < 0 || trace_iterations < 0 || trace_frames < 0) return "iterations must be >= 0";
+  if (!(holdout_fraction >= 0 && holdout_fraction < 1)) return "holdout_fraction: expected a fraction in [0, 1)";
+  if (!(min_combination_share >= 0 && min_combination_share < 1))
+    return "min_combination_share: expected a fraction in [0, 1)";
   return "";
 }
 
@@ -69,6 +73,33 @@ double MedianMsPerCall(int repeats, int calls, F&& f) {
   return MedianOf(per_call);
 }
 
+HoldoutResult RandomHoldout(const TrainingSet& train, const EncoderFitOptions& fit, const EvaluationOptions& options) {
+  std::vector<int> fit_rows, held_rows;
+  Rng rng = Rng::Derive(options.seed, 0x401d);
+  for (int i = 0; i < train.size(); ++i) {
+    if (train.touches[i].num_down() == 0) continue;
+    (rng.Bernoulli(options.holdout_fraction) ? held_rows : fit_rows).push_back(i);
+  }
+  HoldoutResult out;
+  out.train_frames = static_cast<int>(fit_rows.size());
+  if (fit_rows.empty()) return out;
+  EncodingEstimator est = TrainEncodingModel(train.Subset(fit_rows), fit, options.lifted_value_in, options.pose_space).MakeEstimator();
+  Eigen::VectorXd pose(train.layout.num_dofs());
+  for (int row : held_rows) {
+    if (train.touches[row].num_down() < 2) continue;
+    est.EstimateLabelled(train.touches[row], pose);
+    const Eigen::VectorXd truth = train.poses.row(row).transpose();
+    out.wrist_cm += WristDistanceCm(train.layout, pose, truth);
+    out.joint_angle_deg += kDegPerRad * MeanJointAngleErrorRad(train.layout, pose, truth);
+    ++out.holdout_frames;
+  }
+  if (out.holdout_frames > 0) {
+    out.wrist_cm /= out.holdout_frames;
+    out.joint_angle_deg /= out.holdout_frames;
+  }
+  return out;
+}
+
 }  // namespace
 
 Smoothness MeasureSmoothness(const PoseLayout& layout, const Eigen::MatrixXd& poses, const std::vector<int>& frames,
@@ -97,12 +128,18 @@ EvaluationResult EvaluateMethods(const kinematics::HandModel& model, const Train
     throw InputError("evaluation: the training and test sessions have different DOF names");
   if (model.dof_names() != layout.dof_names)
     throw InputError("evaluation: the hand model's DOFs differ from the sessions' DOFs");
-  std::set<std::uint8_t> train_masks;
-  for (const auto& t : train.touches)
-    if (t.num_down() > 0) train_masks.insert(t.down_mask);
-  if (train_masks.empty()) throw InputError("evaluation: the training session has no frame with a contact");
-
   EvaluationResult result;
+  int train_contact_frames = 0;
+  for (const auto& t : train.touches)
+    if (t.num_down() > 0) {
+      ++result.train_combination_frames[t.down_mask];
+      ++train_contact_frames;
+    }
+  if (train_contact_frames == 0) throw InputError("evaluation: the training session has no frame with a contact");
+  std::set<std::uint8_t> train_masks;
+  for (const auto& [mask, count] : result.train_combination_frames)
+    if (count >= options.min_combination_share * train_contact_frames) train_masks.insert(static_cast<std::uint8_t>(mask));
+
   result.num_train_frames = train.size();
   for (int i = 0; i < test.size(); ++i) {
     const LabelledTouch& t = test.touches[i];
@@ -112,10 +149,12 @@ EvaluationResult EvaluateMethods(const kinematics::HandModel& model, const Train
     }
     if (!train_masks.contains(t.down_mask)) {
       ++result.skipped_unseen_combination;
+      ++result.skipped_combination_frames[t.down_mask];
       continue;
     }
     result.frames.push_back(i);
     result.num_contacts.push_back(t.num_down());
+    result.down_mask.push_back(t.down_mask);
     result.trial.push_back(test.trial[i]);
     result.time_s.push_back(test.time_s[i]);
   }
@@ -136,6 +175,7 @@ EvaluationResult EvaluateMethods(const kinematics::HandModel& model, const Train
       EstimationModel m = TrainEncodingModel(train, fit, options.lifted_value_in, options.pose_space);
       LogInfo("{}: {}", name, m.fit_summary.BriefReport());
       result.fit_summaries[name] = m.fit_summary;
+      if (options.holdout_fraction > 0) result.holdout[name] = RandomHoldout(train, fit, options);
       estimators.push_back(std::make_unique<EncodingEstimator>(m.MakeEstimator()));
     } else if (name == "nn") {
       estimators.push_back(std::make_unique<NearestNeighbourEstimator>(train));
@@ -252,10 +292,14 @@ EvaluationResult EvaluateLeaveOneTrialOut(const kinematics::HandModel& model, co
     LogInfo("leave-one-trial-out: fold {}/{} (trial {}, {} test frames)", fold + 1, trials.size(), trials[fold],
             test_rows.size());
     EvaluationOptions o = options;
-    if (fold > 0) o.timing_repeats = 0;  // timings come from the first fold
+    if (fold > 0) {
+      o.timing_repeats = 0;  // timings and the hold-out check come from the first fold
+      o.holdout_fraction = 0;
+    }
     const EvaluationResult r = EvaluateMethods(model, session.Subset(train_rows), session.Subset(test_rows), o);
     if (fold == 0) {
       all.fit_summaries = r.fit_summaries;
+      all.holdout = r.holdout;
       all.explained_variance = r.explained_variance;
       all.trace_iterations = r.trace_iterations;
       all.trace_wrist_cm.assign(r.trace_wrist_cm.size(), 0.0);
@@ -267,6 +311,7 @@ EvaluationResult EvaluateLeaveOneTrialOut(const kinematics::HandModel& model, co
           mr.poses.resize(0, session.layout.num_dofs());
         }
       all.num_train_frames = r.num_train_frames;
+      all.train_combination_frames = r.train_combination_frames;
     }
     const double w = static_cast<double>(std::min<std::size_t>(r.frames.size(), static_cast<std::size_t>(options.trace_frames)));
     for (std::size_t i = 0; i < r.trace_wrist_cm.size() && i < all.trace_wrist_cm.size(); ++i) {
@@ -277,6 +322,7 @@ EvaluationResult EvaluateLeaveOneTrialOut(const kinematics::HandModel& model, co
     for (std::size_t k = 0; k < r.frames.size(); ++k) {
       all.frames.push_back(test_rows[static_cast<std::size_t>(r.frames[k])]);
       all.num_contacts.push_back(r.num_contacts[k]);
+      all.down_mask.push_back(r.down_mask[k]);
       all.trial.push_back(r.trial[k]);
       all.time_s.push_back(r.time_s[k]);
     }
@@ -285,6 +331,7 @@ EvaluationResult EvaluateLeaveOneTrialOut(const kinematics::HandModel& model, co
     all.truth.bottomRows(r.truth.rows()) = r.truth;
     all.skipped_too_few_contacts += r.skipped_too_few_contacts;
     all.skipped_unseen_combination += r.skipped_unseen_combination;
+    for (const auto& [mask, count] : r.skipped_combination_frames) all.skipped_combination_frames[mask] += count;
     for (std::size_t m = 0; m < r.methods.size(); ++m) {
       MethodResult& dst = all.methods[m];
       dst.relabels_streaming += r.methods[m].relabels_streaming;

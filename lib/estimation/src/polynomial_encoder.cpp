@@ -13,6 +13,7 @@
 #include "handpose/core/units.hpp"
 #include "handpose/estimation/least_squares.hpp"
 #include "handpose/estimation/pose_layout.hpp"
+#include "handpose/estimation/quadratic_kernel.hpp"
 
 namespace handpose::estimation {
 
@@ -171,10 +172,16 @@ PolynomialEncoder PolynomialEncoder::Fit(const Eigen::MatrixXd& inputs, const Ei
 }
 
 void PolynomialEncoder::Evaluate(const Eigen::Ref<const Eigen::VectorXd>& u, Eigen::Ref<Eigen::VectorXd> dofs) const {
-  alignas(32) std::array<double, kMaxFeatures> buffer;
-  Eigen::Map<Eigen::VectorXd> phi(buffer.data(), num_features());
-  ExpandFeatures(encoding_, u, phi);
-  dofs.noalias() = coefficients_ * phi;
+  if (encoding_ == Encoding::kQuadratic && u.size() == kNumInputs && dofs.size() == num_dofs()) {
+    // The hot path of every estimate (120 calls per five-contact labelling): a dedicated
+    // kernel, AVX2+FMA where the CPU has it (quadratic_kernel.hpp).
+    EvaluateQuadratic(QuadraticKernel::kAuto, u.data(), coefficients_.data(), num_dofs(), dofs.data());
+  } else {
+    alignas(32) std::array<double, kMaxFeatures> buffer;
+    Eigen::Map<Eigen::VectorXd> phi(buffer.data(), num_features());
+    ExpandFeatures(encoding_, u, phi);
+    dofs.noalias() = coefficients_ * phi;
+  }
   for (int d : wrap_dofs_) dofs[d] = WrapAngleRad(dofs[d]);
 }
 
