@@ -3,6 +3,7 @@
 // of the wrong kind and bad options. The sessions come from the test generator.
 #include <cmath>
 #include <fstream>
+#include <sstream>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -112,7 +113,31 @@ TEST_F(Cli, CrossvalWritesTheReport) {
   EXPECT_EQ(j["provenance"]["tool"], "handpose-crossval estimation");
   EXPECT_EQ(j["thesis"]["quadratic"]["labels_given"]["joint_angle_deg"]["mean"], 8.3840);
   EXPECT_EQ(j["findings"].size(), 5u);
-  for (const char* stem : {"table_4_1a", "table_4_1b", "table_4_2", "table_4_3", "table_smoothness"})
+  for (const char* m : {"linear", "quadratic", "cubic"}) {
+    const auto& h = j[m]["training_holdout"];
+    EXPECT_GT(h["holdout_frames"].get<int>(), 0) << m;
+    EXPECT_GT(h["joint_angle_deg"]["mean"].get<double>(), 0.0) << m;
+  }
+  EXPECT_FALSE(j["nn"].contains("training_holdout"));
+  // Every evaluated frame falls into one row of the per-combination table.
+  const std::string combos = testing::ReadText(dir + "/table_combinations.csv");
+  int rows_total = 0;
+  {
+    std::istringstream lines(combos);
+    std::string line;
+    std::getline(lines, line);  // header
+    while (std::getline(lines, line)) {
+      std::istringstream cells(line);
+      std::string name, train_frames, test_frames;
+      std::getline(cells, name, ',');
+      std::getline(cells, train_frames, ',');
+      std::getline(cells, test_frames, ',');
+      EXPECT_GT(std::stoi(train_frames), 0) << line;
+      rows_total += std::stoi(test_frames);
+    }
+  }
+  EXPECT_EQ(rows_total, summary["evaluated_frames"].get<int>());
+  for (const char* stem : {"table_4_1a", "table_4_1b", "table_4_2", "table_4_3", "table_smoothness", "table_combinations"})
     for (const char* ext : {".md", ".csv", ".tex"})
       EXPECT_TRUE(std::filesystem::exists(dir + "/" + stem + ext)) << stem << ext;
   for (const char* fig : {"fig-4-6-wrist-yaw", "fig-4-3-pcb-wrist", "fig-4-3-pcb-angle", "fig-smoothness"}) {
@@ -123,6 +148,13 @@ TEST_F(Cli, CrossvalWritesTheReport) {
   EXPECT_NE(md.find("Table 4.1a"), std::string::npos);
   EXPECT_NE(md.find("2.3664"), std::string::npos);  // the thesis's quadratic distance, side by side
   EXPECT_NE(md.find("REPRODUCED"), std::string::npos);
+  EXPECT_NE(md.find("### Quadratic vs linear encoding"), std::string::npos);
+  // Every number of fingers without a test frame is named, not left as a silent blank.
+  for (int k = 2; k <= 5; ++k) {
+    const auto& acc = j["quadratic"]["labels_estimated"]["labelling_accuracy"][std::to_string(k) + "_fingers"];
+    const bool named = md.find("no evaluated test frame has " + std::to_string(k) + " contacts") != std::string::npos;
+    EXPECT_EQ(acc.is_null(), named) << k;
+  }
 }
 
 TEST_F(Cli, CrossvalLeaveOneTrialOut) {
