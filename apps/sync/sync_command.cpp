@@ -17,7 +17,10 @@ struct Options {
   double basin_s = 0.5;
   double drift_window_s = 20.0;
   double drift_significance = 3.0;
+  double drift_prior_ppm = 50.0;
   bool fixed_threshold = false;
+  bool no_event_refinement = false;
+  double event_threshold_mm = 0.0;
 };
 
 void Run(const Options& o, cli::RunContext& ctx) {
@@ -27,7 +30,10 @@ void Run(const Options& o, cli::RunContext& ctx) {
   so.basin_halfwidth_s = o.basin_s;
   so.drift.window_s = o.drift_window_s;
   so.drift.significance = o.drift_significance;
+  so.events.drift_prior_ppm = o.drift_prior_ppm;
   so.match_contact_time = !o.fixed_threshold;
+  so.refine_events = !o.no_event_refinement;
+  so.event_threshold_mm = o.event_threshold_mm;
   so.marker_map = o.marker_map;
   so.seed = ctx.common().seed;
   const sync::SyncResult r = sync::SynchronizeSession(d, so);
@@ -38,6 +44,12 @@ void Run(const Options& o, cli::RunContext& ctx) {
               "second-best basin %.4f (at %+.3f s)\n",
               d.name.c_str(), r.clock.offset_s, r.clock.drift_ppm, r.clock.line_drift_ppm, r.clock.drift_se_ppm,
               r.clock.mismatch_min, r.clock.global.margin, r.clock.global.second_offset_s);
+  if (r.events.ok)
+    std::printf("%s: from %d touch-down and %d lift-off events (threshold %.2f mm): offset %+.5f +- %.5f s, drift %+.2f "
+                "+- %.2f ppm%s, residual sigma %.2f ms, begin-end intercepts %+.2f ms\n",
+                d.name.c_str(), r.events.matched_begins, r.events.matched_ends, r.event_threshold_mm, r.events.offset_s,
+                r.events.offset_se_s, r.events.line_drift_ppm, r.events.drift_se_ppm, r.events.drift_fitted ? "" : " (not applied)",
+                r.events.robust_sigma_ms, (r.events.begin_intercept_s - r.events.end_intercept_s) * 1e3);
   std::printf("%s: %zu frames written (%d outside the mocap, %d next to invalid mocap frames), label agreement %.4f, "
               "tablet %s\n",
               d.name.c_str(), r.time_s.size(), r.frames_outside, r.frames_dropped_invalid, r.labels.agreement,
@@ -48,6 +60,9 @@ void Run(const Options& o, cli::RunContext& ctx) {
   s["drift_ppm"] = r.clock.drift_ppm;
   s["drift_line_ppm"] = r.clock.line_drift_ppm;
   s["drift_se_ppm"] = r.clock.drift_se_ppm;
+  if (r.events.ok) s["offset_se_s"] = r.events.offset_se_s;
+  s["event_refinement"] = r.events.ok;
+  s["events_matched"] = r.events.matched_begins + r.events.matched_ends;
   s["mismatch_min"] = r.clock.mismatch_min;
   s["margin"] = r.clock.global.margin;
   s["second_best_offset_s"] = r.clock.global.second_offset_s;
@@ -87,9 +102,17 @@ cli::CommandSpec SyncCommand() {
     app.add_option("--basin-s", options->basin_s, "Half-width of the minimum's basin (s)")->capture_default_str();
     app.add_option("--drift-window-s", options->drift_window_s, "Window length of the drift fit (s)")
         ->capture_default_str();
-    app.add_option("--drift-significance", options->drift_significance,
-                   "Apply the drift only beyond this many standard errors")
+    app.add_option("--drift-prior-ppm", options->drift_prior_ppm,
+                   "Prior standard deviation of the clock drift in the event fit (0: none)")
         ->capture_default_str();
+    app.add_option("--drift-significance", options->drift_significance,
+                   "Apply the contact-count windows' drift only beyond this many standard errors (fallback)")
+        ->capture_default_str();
+    app.add_option("--event-threshold-mm", options->event_threshold_mm,
+                   "Fingertip height of the contact transitions in the final clock fit (0: the search's threshold)")
+        ->capture_default_str();
+    app.add_flag("--no-event-refinement", options->no_event_refinement,
+                 "Keep the contact-count clock (no fit to individual touch-downs and lift-offs)");
     app.add_flag("--fixed-threshold", options->fixed_threshold,
                  "Search the offset with contact_height_mm only (no contact-time matching)");
   };

@@ -299,6 +299,66 @@ SyncResult SynchronizeSession(const SessionDescriptor& d, const SyncOptions& o) 
       }
     }
   }
+  if (o.refine_events) {
+    // Individual touch-downs and lift-offs against the fingertip threshold crossings.
+    r.event_threshold_mm = o.event_threshold_mm > 0 ? o.event_threshold_mm : r.contact_threshold_mm;
+    Eigen::MatrixXd h(n, kNumFingers);
+    for (int i = 0; i < n; ++i)
+      for (int f = 0; f < kNumFingers; ++f)
+        h(i, f) = kin.valid[static_cast<std::size_t>(i)] ? height[static_cast<std::size_t>(i)][f]
+                                                         : std::numeric_limits<double>::quiet_NaN();
+    std::vector<std::vector<int>> ids;
+    ids.reserve(touch.frames.size());
+    for (const auto& fr : touch.frames) {
+      std::vector<int> v;
+      for (const auto& c : fr.contacts) v.push_back(c.contact_id);
+      ids.push_back(std::move(v));
+    }
+    EventFitOptions eo = o.events;
+    eo.fit_drift = eo.fit_drift && d.sync.fit_drift;
+    const std::vector<ContactEvent> mocap_events = MocapContactEvents(
+        mt, h, r.event_threshold_mm / kMmPerCm, o.event_hysteresis_mm / kMmPerCm, o.event_min_contact_s);
+    const std::vector<ContactEvent> touch_events = TouchContactEvents(tt, ids);
+    r.events = FitClockToEvents(mocap_events, touch_events, r.clock.offset_s, eo.fit_drift ? 0.0 : r.clock.drift_ppm, eo,
+                                context);
+    if (r.events.ok && o.event_local_level) {
+      // Timing heights: a finger's tip marker where the recording has one (its noise is
+      // the camera system's, independent from frame to frame), else the posed fingertip.
+      Eigen::MatrixXd timing = h;
+      if (o.event_tip_markers && !rec.marker_labels.empty()) {
+        const MarkerMap map = MarkerMapFromModel(model, rec.marker_labels, d.marker_map);
+        for (int f = 0; f < kNumFingers; ++f) {
+          const auto it = std::find_if(map.entries.begin(), map.entries.end(), [&](const MarkerMapEntry& e) {
+            return e.joint == model.fingertips()[static_cast<std::size_t>(f)].joint;
+          });
+          if (it == map.entries.end()) continue;
+          const auto idx = rec.MarkerIndex(it->label);
+          if (!idx) continue;
+          for (int i = 0; i < n; ++i)
+            timing(i, f) = rec.visible(i, *idx)
+                               ? r.tablet.Height(rec.positions_mm[static_cast<std::size_t>(i)].col(*idx) / kMmPerCm)
+                               : std::numeric_limits<double>::quiet_NaN();
+          ++r.event_marker_fingers;
+        }
+      }
+      // The first fit's intercepts say where threshold crossings lie relative to the
+      // (symmetric) transition; re-time against the resting height there and refit.
+      const double shift_b = r.events.begin_intercept_s - r.events.offset_s;
+      const double shift_e = r.events.end_intercept_s - r.events.offset_s;
+      const EventClockFit refit =
+          FitClockToEvents(RetimeMocapEvents(mt, timing, mocap_events, shift_b, shift_e, o.retime), touch_events,
+                           r.events.offset_s, eo.fit_drift ? r.events.drift_ppm : r.clock.drift_ppm, eo, context);
+      if (refit.ok) r.events = refit;
+    }
+    if (r.events.ok) {
+      r.clock.offset_s = r.events.offset_s;
+      r.clock.drift_ppm = r.events.drift_ppm;
+      if (eo.fit_drift) {
+        r.clock.line_drift_ppm = r.events.line_drift_ppm;
+        r.clock.drift_se_ppm = r.events.drift_se_ppm;
+      }
+    }
+  }
   const double scale = 1.0 + r.clock.drift_ppm * 1e-6;
   auto mocap_time = [&](double t_touch) { return r.clock.offset_s + scale * t_touch; };
   LogInfo("{}: clock offset {:+.4f} s, drift {:+.2f} ppm, mismatch {:.4f}, margin {:.4f}", d.name, r.clock.offset_s,

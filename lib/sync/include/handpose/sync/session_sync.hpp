@@ -14,6 +14,7 @@
 #include "handpose/core/provenance.hpp"
 #include "handpose/sync/clock.hpp"
 #include "handpose/sync/descriptor.hpp"
+#include "handpose/sync/events.hpp"
 #include "handpose/sync/marker_fit.hpp"
 #include "handpose/sync/tablet.hpp"
 
@@ -27,6 +28,15 @@ struct SyncOptions {
   // Offset search on the contact time-matched threshold (docs/sync.md) instead of
   // contact_height_mm alone.
   bool match_contact_time = true;
+  // Final clock from individual contact transitions (events.hpp) after the count search.
+  bool refine_events = true;
+  EventFitOptions events;
+  double event_threshold_mm = 0.0;   // <= 0: the offset search's threshold
+  double event_hysteresis_mm = 1.0;
+  double event_min_contact_s = 0.03;
+  bool event_local_level = true;     // RetimeMocapEvents after a first event fit
+  RetimeOptions retime;
+  bool event_tip_markers = true;     // re-time with the fingertip markers' heights when present
   int tablet_iterations = 4;
   std::filesystem::path marker_map;  // for pose_source = markers; empty: the model's sites
   MarkerFitOptions marker_fit;
@@ -56,6 +66,9 @@ struct SyncResult {
   std::vector<std::string> dof_names, dof_units;
 
   ClockFit clock;
+  EventClockFit events;                // the event refinement (events.ok: applied)
+  double event_threshold_mm = 0.0;
+  int event_marker_fingers = 0;        // fingers re-timed with their tip marker
   double coarse_offset_s = 0.0;        // with contact_height_mm
   double contact_threshold_mm = 0.0;   // the offset search's threshold
   TabletPose tablet;
