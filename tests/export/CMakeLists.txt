@@ -5,7 +5,7 @@ endif()
 find_package(Torch REQUIRED)
 handpose_glob_tests(export DEPS handpose::export handpose::estimation handpose::prediction handpose::runtime handpose::io
   nlohmann_json::nlohmann_json ${TORCH_LIBRARIES})
-foreach(t IN ITEMS test_export_python_client test_export_estimation_export)
+foreach(t IN ITEMS test_export_python_client test_export_python_predict_client test_export_estimation_export)
   if(TARGET ${t})
     add_dependencies(${t} handpose_runtime_shared)
     target_compile_definitions(${t} PRIVATE HANDPOSE_RUNTIME_SO="$<TARGET_FILE:handpose_runtime_shared>"
