@@ -44,7 +44,7 @@ Scores Score(const SyncResult& r, const test::SimTruth& truth) {
 }
 
 // Many seeds, offsets of both signs up to 12 s, no drift. Measured (180 s sessions,
-// ~130 tap episodes each, event clock fit): |offset error| mean 0.78 ms, max 1.4 ms; the
+// ~130 tap episodes each, event clock fit): |offset error| mean 0.86 ms, max 1.41 ms; the
 // statistical floor is the 60 Hz touch sampling (sigma 4.8 ms per contact edge) over
 // ~260 edges, widened by the drift line's extrapolation to t_touch = 0.
 TEST(SyncPipeline, OffsetAndLabelsOverSeeds) {

@@ -261,7 +261,10 @@ SyncResult SynchronizeSession(const SessionDescriptor& d, const SyncOptions& o) 
   oo.min_margin = o.min_margin;
   const double thr_cm = d.sync.contact_height_mm / kMmPerCm;
   const std::string context = fmt::format("{} + {}", mocap_file, touch_file);
-  r.clock = FitClock(mt, mocap_counts(thr_cm), tt, tc, oo, d.sync.fit_drift, o.drift, context);
+  // With the event refinement the drift comes from the events; the count windows'
+  // drift is only the fallback when too few events match.
+  const bool count_drift = d.sync.fit_drift && !o.refine_events;
+  r.clock = FitClock(mt, mocap_counts(thr_cm), tt, tc, oo, count_drift, o.drift, context);
   r.coarse_offset_s = r.clock.offset_s;
   r.contact_threshold_mm = d.sync.contact_height_mm;
   if (o.match_contact_time) {
@@ -290,7 +293,7 @@ SyncResult SynchronizeSession(const SessionDescriptor& d, const SyncOptions& o) 
         OffsetOptions fine = oo;
         fine.center_s = r.clock.global.offset_s;
         fine.max_offset_s = std::min(oo.max_offset_s, 2.0);
-        ClockFit refit = FitClock(mt, mocap_counts(level), tt, tc, fine, d.sync.fit_drift, o.drift, context);
+        ClockFit refit = FitClock(mt, mocap_counts(level), tt, tc, fine, count_drift, o.drift, context);
         refit.global.margin = r.clock.global.margin;  // ambiguity is judged on the full window
         refit.global.second_offset_s = r.clock.global.second_offset_s;
         refit.global.curve = r.clock.global.curve;
@@ -349,6 +352,16 @@ SyncResult SynchronizeSession(const SessionDescriptor& d, const SyncOptions& o) 
           FitClockToEvents(RetimeMocapEvents(mt, timing, mocap_events, shift_b, shift_e, o.retime), touch_events,
                            r.events.offset_s, eo.fit_drift ? r.events.drift_ppm : r.clock.drift_ppm, eo, context);
       if (refit.ok) r.events = refit;
+    }
+    if (!r.events.ok && d.sync.fit_drift) {
+      OffsetOptions fine = oo;
+      fine.center_s = r.clock.global.offset_s;
+      fine.max_offset_s = std::min(oo.max_offset_s, 2.0);
+      ClockFit refit = FitClock(mt, mocap_counts(r.contact_threshold_mm / kMmPerCm), tt, tc, fine, true, o.drift, context);
+      refit.global.margin = r.clock.global.margin;
+      refit.global.second_offset_s = r.clock.global.second_offset_s;
+      refit.global.curve = r.clock.global.curve;
+      r.clock = refit;
     }
     if (r.events.ok) {
       r.clock.offset_s = r.events.offset_s;
