@@ -133,11 +133,11 @@ Status StreamingPredictor::Update(const float* sample, int num_channels, float* 
   } else {
     // The input projection of each sample is computed once and kept with it in the ring.
     const int L = d.sequence_length;
-    head_ = frames_ % L;
+    head_ = static_cast<int>(frames_ % L);
     projected_.col(head_).noalias() = first.w_ih * z_;
     projected_.col(head_) += model_->input_bias();
-    const int n = std::min(frames_ + 1, L);
-    const int oldest = (frames_ + 1 - n) % L;
+    const int n = static_cast<int>(std::min<std::int64_t>(frames_ + 1, L));
+    const int oldest = static_cast<int>((frames_ + 1 - n) % L);
     auto& h = h_[0];
     auto& c = c_[0];
     h.setZero();

@@ -7,6 +7,7 @@
 // construction; one instance per thread (the C ABI adds a lock).
 #pragma once
 
+#include <cstdint>
 #include <memory>
 
 #include <Eigen/Core>
@@ -33,7 +34,7 @@ class StreamingPredictor {
 
   const GraspModel& model() const { return *model_; }
   PredictionMode mode() const { return mode_; }
-  int frames() const { return frames_; }  // since Reset()
+  std::int64_t frames() const { return frames_; }  // since Reset()
   const Eigen::VectorXf& likelihoods() const { return probs_; }
   const char* last_error() const { return error_; }
 
@@ -44,7 +45,7 @@ class StreamingPredictor {
 
   std::shared_ptr<const GraspModel> model_;
   PredictionMode mode_;
-  int frames_ = 0;
+  std::int64_t frames_ = 0;  // 64 bits: a 90 Hz session never wraps it
   int head_ = 0;  // ring slot of the newest sample (windowed)
   Eigen::VectorXf z_;                     // standardised sample
   Eigen::MatrixXf projected_;             // windowed: 4H x L cached W_ih0 z + b of each sample
