@@ -3,7 +3,9 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdlib>
 #include <cerrno>
 #include <fstream>
@@ -24,6 +26,7 @@
 #include "handpose/eval/grasp_report.hpp"
 #include "handpose/eval/metrics.hpp"
 #include "handpose/eval/splits.hpp"
+#include "handpose/eval/subsample.hpp"
 #include "handpose/io/grasp_samples.hpp"
 #ifdef HANDPOSE_CROSSVAL_WITH_PREDICTION
 #include "handpose/prediction/config.hpp"
@@ -42,9 +45,10 @@ struct GraspConfig {
   std::string train_configs = "configs/train", config_suffix, cocluster_network = "hand";
   std::vector<std::string> networks = {"hand", "gaze", "combined"};
   int k = 5, epochs = 0, jobs = 1, cocluster_groups = 0, min_class_frames = 0, sequence_length = 0;
-  int steps = 50, area_class = 1, centroid_window = 10;
+  int min_class_groups = 0;
+  int steps = 50, area_class = 1, centroid_window = 10, frame_stride = 1;
   double before_touch_ms = 625;
-  bool area_to_touch = false;
+  bool area_to_touch = false, no_figures = false;
 };
 
 const std::set<std::string> kTorchNetworks = {"hand", "gaze", "combined", "vr-hand", "vr-gaze", "vr-combined"};
@@ -104,7 +108,12 @@ prediction::NetworkConfig NetworkConfigFor(const GraspConfig& cfg, const std::st
   if (config.kind != prediction::ParseNetworkKind(network))
     throw ConfigError(fmt::format("{}: network '{}', expected '{}'", file.string(), prediction::NetworkName(config.kind), network));
   if (cfg.epochs > 0) config.epochs = cfg.epochs;
-  if (cfg.sequence_length > 0) config.sequence_length = cfg.sequence_length;
+  if (cfg.sequence_length > 0) {
+    config.sequence_length = cfg.sequence_length;
+  } else if (cfg.frame_stride > 1) {
+    // L is in frames: keep the window's duration at fps / stride.
+    config.sequence_length = std::max(2, static_cast<int>(std::lround(static_cast<double>(config.sequence_length) / cfg.frame_stride)));
+  }
   prediction::ValidateConfig(config);
   return config;
 }
@@ -318,6 +327,21 @@ void Run(const GraspConfig& cfg, cli::RunContext& ctx) {
     LogInfo("dropped {} grasp classes with < {} frames; {} remain", dropped.size(), cfg.min_class_frames, samples.num_classes() - 1);
     ctx.summary()["dropped_classes"] = dropped;
   }
+  if (cfg.min_class_groups > 0) {
+    std::vector<std::string> dropped;
+    const std::vector<std::int32_t>& group = kind == eval::SplitKind::kSubject ? samples.subject
+                                             : kind == eval::SplitKind::kObject  ? samples.object
+                                                                                 : samples.trial;
+    samples = eval::DropClassesOfFewGroups(samples, group, cfg.min_class_groups, &dropped);
+    LogInfo("dropped {} grasp classes seen in < {} {} groups; {} remain", dropped.size(), cfg.min_class_groups, eval::SplitName(kind),
+            samples.num_classes() - 1);
+    ctx.summary()["dropped_classes_few_groups"] = dropped;
+  }
+  if (cfg.frame_stride > 1) {
+    const std::int64_t before = samples.size();
+    samples = eval::SubsampleFrames(samples, cfg.frame_stride);
+    LogInfo("--frame-stride {}: {} of {} frames kept", cfg.frame_stride, samples.size(), before);
+  }
 
   eval::FoldPlan plan;
   if (!cfg.folds_file.empty()) {
@@ -341,7 +365,11 @@ void Run(const GraspConfig& cfg, cli::RunContext& ctx) {
   ro.before_touch_s = cfg.before_touch_ms / 1000.0;
   ro.area_class = cfg.area_class;
   ro.area_to_touch = cfg.area_to_touch;
+  ro.figures = !cfg.no_figures;
   ro.config_toml = ctx.config_toml();
+  if (cfg.frame_stride > 1)
+    ro.extra["frame_stride"] = {{"stride", cfg.frame_stride},
+                                {"note", "every stride-th video frame of each trial (fps / stride); LSTM windows L / stride frames"}};
   Provenance prov = ctx.MakeProvenance();
   for (const auto& f : data_files) prov.AddInput(f);
   ro.provenance = prov.ToJson();
@@ -373,6 +401,8 @@ void Run(const GraspConfig& cfg, cli::RunContext& ctx) {
                                       {"first_pass_mean_grasp_error", r1["results"][cfg.cocluster_network]["mean_grasp_error"]},
                                       {"first_pass_classes", samples.num_classes()}};
     if (ctx.summary().contains("dropped_classes")) ro.extra["dropped_classes"] = ctx.summary()["dropped_classes"];
+    if (ctx.summary().contains("dropped_classes_few_groups"))
+      ro.extra["dropped_classes_few_groups"] = ctx.summary()["dropped_classes_few_groups"];
     samples = eval::ApplyGrouping(samples, grouping);
     child_extra = {{"--groups", (report_dir / "grouping.json").string()}};
     LogInfo("co-clustering: {} grasp classes -> {} groups (report_dir/grouping.json)", counts.rows() - 1, grouping.members.size());
@@ -424,6 +454,7 @@ cli::CommandSpec GraspCommand() {
         ->capture_default_str();
     app.add_option("--epochs", cfg.epochs, "Training epochs (0 = the network config's, 40 in the thesis)")->capture_default_str();
     app.add_option("--sequence-length", cfg.sequence_length, "LSTM window L (0 = the network config's)")->capture_default_str();
+    app.add_option("--frame-stride", cfg.frame_stride, "Use every K-th video frame of each trial (fps / K; config L scaled by 1/K)")->capture_default_str();
     app.add_option("--train-configs", cfg.train_configs, "Folder of <network><suffix>.toml training configs (missing: defaults)")->capture_default_str();
     app.add_option("--config-suffix", cfg.config_suffix, "Suffix of the training config names, e.g. -task");
     app.add_option("--checkpoint", cfg.checkpoint, "Evaluate the last or best (lowest training loss) checkpoint")->capture_default_str();
@@ -433,6 +464,7 @@ cli::CommandSpec GraspCommand() {
     app.add_option("--title", cfg.title, "Report title");
     app.add_option("--thesis-table", cfg.thesis_table, "Thesis table to compare with: 6.2, 6.3, 6.4, 6.5, 7.2");
     app.add_option("--min-class-frames", cfg.min_class_frames, "Drop grasp classes with fewer frames (task experiment: 75)")->capture_default_str();
+    app.add_option("--min-class-groups", cfg.min_class_groups, "Drop grasp classes seen in fewer held-out groups (subjects, objects, trials)")->capture_default_str();
     app.add_option("--cocluster-groups", cfg.cocluster_groups, "Group the grasps into N groups by co-clustering a first pass's confusion matrix (task experiment: 4)")->capture_default_str();
     app.add_option("--cocluster-network", cfg.cocluster_network, "Network whose first-pass confusion matrix is co-clustered")->capture_default_str();
     app.add_option("--groups", cfg.groups_file, "Class grouping (handpose.class_grouping JSON) to apply");
@@ -440,6 +472,7 @@ cli::CommandSpec GraspCommand() {
     app.add_option("--before-touch-ms", cfg.before_touch_ms, "Window before the touching point (Fig. 6.18)")->capture_default_str();
     app.add_option("--area-class", cfg.area_class, "Grasp class of the likelihood area plots (0 = every grasp class)")->capture_default_str();
     app.add_flag("--area-to-touch", cfg.area_to_touch, "Normalise area plots from grasp begin to the touching point (Fig. 8.3)");
+    app.add_flag("--no-figures", cfg.no_figures, "Tables and results.json only (no gnuplot needed)");
     app.add_option("--centroid-window", cfg.centroid_window, "Window (frames) of the centroid baseline's gaze mean")->capture_default_str();
   };
   spec.run = [](cli::RunContext& ctx) { Run(cfg, ctx); };

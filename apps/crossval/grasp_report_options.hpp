@@ -11,7 +11,7 @@ namespace handpose::crossval {
 inline nlohmann::json ReportOptionsToJson(const eval::GraspReportOptions& o) {
   return {{"title", o.title}, {"thesis_table", o.thesis_table}, {"group_kind", o.group_kind}, {"steps", o.steps},
           {"before_touch_s", o.before_touch_s}, {"thresholds", o.thresholds}, {"area_class", o.area_class},
-          {"area_to_touch", o.area_to_touch}};
+          {"area_to_touch", o.area_to_touch}, {"figures", o.figures}};
 }
 
 inline eval::GraspReportOptions ReportOptionsFromJson(const nlohmann::json& j) {
@@ -24,6 +24,7 @@ inline eval::GraspReportOptions ReportOptionsFromJson(const nlohmann::json& j) {
   o.thresholds = j.value("thresholds", o.thresholds);
   o.area_class = j.value("area_class", o.area_class);
   o.area_to_touch = j.value("area_to_touch", o.area_to_touch);
+  o.figures = j.value("figures", o.figures);
   return o;
 }
 

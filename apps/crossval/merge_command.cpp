@@ -20,6 +20,7 @@ using nlohmann::json;
 struct MergeConfig {
   std::vector<std::string> fold_dirs;
   std::string report, title, thesis_table;
+  bool no_figures = false;
 };
 
 void Run(const MergeConfig& cfg, cli::RunContext& ctx) {
@@ -45,6 +46,7 @@ void Run(const MergeConfig& cfg, cli::RunContext& ctx) {
   eval::GraspReportOptions o = ReportOptionsFromJson(folds.front().info.value("report", json::object()));
   if (!cfg.title.empty()) o.title = cfg.title;
   if (!cfg.thesis_table.empty()) o.thesis_table = cfg.thesis_table;
+  if (cfg.no_figures) o.figures = false;
   o.config_toml = ctx.config_toml();
   Provenance prov = ctx.MakeProvenance();
   o.provenance = prov.ToJson();
@@ -75,6 +77,7 @@ cli::CommandSpec MergeCommand() {
     app.add_option("--report", cfg.report, "Output folder")->required();
     app.add_option("--title", cfg.title, "Report title (default: the folds' own)");
     app.add_option("--thesis-table", cfg.thesis_table, "Thesis table to compare with (default: the folds' own)");
+    app.add_flag("--no-figures", cfg.no_figures, "Tables and results.json only (no gnuplot needed)");
   };
   spec.run = [](cli::RunContext& ctx) { Run(cfg, ctx); };
   return spec;

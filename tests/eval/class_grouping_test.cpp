@@ -1,5 +1,6 @@
 // Task-experiment class handling (thesis §6.8.2): rare grasp classes are dropped, the rest are
 // grouped by co-clustering a confusion matrix, and the grouping relabels the frames.
+#include <algorithm>
 #include <gtest/gtest.h>
 
 #include "handpose/core/error.hpp"
@@ -56,6 +57,26 @@ TEST(ClassGrouping, GroupsFromAPlantedConfusionAndRelabel) {
   ClassGrouping missing = g;
   missing.members[1].pop_back();
   EXPECT_THROW(ApplyGrouping(s, missing), InputError);
+}
+
+TEST(DropClassesOfFewGroups, DropsClassesOfOneSubjectOnly) {
+  // grasp3 only in subject s1 (its frames elsewhere made idle); grasp1, grasp2 in all three.
+  io::GraspSamples s = testing::SyntheticGrasps({.subjects = 3, .objects = 1, .classes = 3});
+  for (std::size_t i = 0; i < s.label.size(); ++i)
+    if (s.label[i] == 3 && s.subject[i] != 0) s.label[i] = 0;
+  std::vector<std::string> dropped;
+  const io::GraspSamples o = DropClassesOfFewGroups(s, s.subject, 2, &dropped);
+  EXPECT_EQ(dropped, (std::vector<std::string>{"grasp3"}));
+  EXPECT_EQ(o.class_names, (std::vector<std::string>{"idle", "grasp1", "grasp2"}));
+  std::int64_t kept = 0;
+  for (const auto l : s.label) kept += l != 3;
+  EXPECT_EQ(o.size(), kept);  // only grasp3's frames removed
+  EXPECT_EQ(std::count(o.label.begin(), o.label.end(), 1), std::count(s.label.begin(), s.label.end(), 1));
+  // With one group needed nothing is dropped; with four (more than there are) every class is.
+  dropped.clear();
+  EXPECT_EQ(DropClassesOfFewGroups(s, s.subject, 1, &dropped).num_classes(), 4);
+  EXPECT_TRUE(dropped.empty());
+  EXPECT_THROW(DropClassesOfFewGroups(s, s.subject, 4, nullptr), InputError);
 }
 
 }  // namespace

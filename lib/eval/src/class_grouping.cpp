@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <map>
+#include <set>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -161,6 +162,27 @@ io::GraspSamples DropRareClasses(const io::GraspSamples& s, std::int64_t min_fra
   }
   if (names.size() < 2)
     throw InputError::At(SourceOf(s), "/frames/label", fmt::format("a grasp class with at least {} frames", min_frames), "none");
+  return Relabel(s, new_label, names);
+}
+
+io::GraspSamples DropClassesOfFewGroups(const io::GraspSamples& s, const std::vector<std::int32_t>& group, int min_groups,
+                                        std::vector<std::string>* dropped) {
+  if (group.size() != s.label.size()) throw Error(fmt::format("DropClassesOfFewGroups: {} group ids for {} frames", group.size(), s.label.size()));
+  std::vector<std::set<std::int32_t>> groups(static_cast<std::size_t>(s.num_classes()));
+  for (std::size_t r = 0; r < s.label.size(); ++r) groups[static_cast<std::size_t>(s.label[r])].insert(group[r]);
+  std::vector<int> new_label(groups.size(), -1);
+  std::vector<std::string> names = {s.class_names[0]};
+  new_label[0] = 0;
+  for (std::size_t c = 1; c < groups.size(); ++c) {
+    if (static_cast<int>(groups[c].size()) >= min_groups) {
+      new_label[c] = static_cast<int>(names.size());
+      names.push_back(s.class_names[c]);
+    } else if (dropped) {
+      dropped->push_back(s.class_names[c]);
+    }
+  }
+  if (names.size() < 2)
+    throw InputError::At(SourceOf(s), "/frames/label", fmt::format("a grasp class in at least {} held-out groups", min_groups), "none");
   return Relabel(s, new_label, names);
 }
 

@@ -236,6 +236,13 @@ json WriteGraspReport(const std::vector<FoldOutput>& folds, const GraspReportOpt
   std::vector<std::string> md;  // report.md paragraphs
   auto add = [&](std::string s) { md.push_back(std::move(s)); };
   std::vector<std::string> figures;
+  // Renders a figure unless --no-figures; returns the Markdown image link ("" when skipped).
+  auto figure = [&](const auto& fig, const std::string& stem) -> std::string {
+    if (!o.figures) return "";
+    report::WriteFigure(fig, dir, stem);
+    figures.push_back(stem);
+    return fmt::format("![{}]({}.png)\n", fig.title, stem);
+  };
 
   add("# " + o.title);
   add(fmt::format("{} frames ({} grasp frames, {} grasp instances) in {} folds (one per held-out {}), {} classes ({}). "
@@ -337,10 +344,7 @@ json WriteGraspReport(const std::vector<FoldOutput>& folds, const GraspReportOpt
         for (const auto& x : row) v.push_back(Get(x));
         h.values.push_back(v);
       }
-      const std::string stem = "confusion-" + n;
-      report::WriteFigure(h, dir, stem);
-      figures.push_back(stem);
-      s += fmt::format("![{}]({}.png)\n", h.title, stem);
+      s += figure(h, "confusion-" + n);
     }
     add(s);
   }
@@ -376,10 +380,7 @@ json WriteGraspReport(const std::vector<FoldOutput>& folds, const GraspReportOpt
         }
         // Highest cumulative layer first, so each lower layer is drawn over it.
         fig.series.assign(layers.rbegin(), layers.rend());
-        const std::string stem = fmt::format("area-{}-class{}", n, c);
-        report::WriteFigure(fig, dir, stem);
-        figures.push_back(stem);
-        s += fmt::format("![{}]({}.png)\n", fig.title, stem);
+        s += figure(fig, fmt::format("area-{}-class{}", n, c));
       }
     }
     add(s);
@@ -400,8 +401,7 @@ json WriteGraspReport(const std::vector<FoldOutput>& folds, const GraspReportOpt
       for (const auto& y : res[n]["accuracy_normalised_time"]["accuracy"]) ser.y.push_back(Get(y));
       fig.series.push_back(ser);
     }
-    report::WriteFigure(fig, dir, "accuracy-normalised-time");
-    figures.push_back("accuracy-normalised-time");
+    const std::string normalised_link = figure(fig, "accuracy-normalised-time");
 
     report::LineFigure before;
     before.title = fmt::format("Accuracy before the touching point (last {:.0f} ms)", o.before_touch_s * 1000);
@@ -423,11 +423,9 @@ json WriteGraspReport(const std::vector<FoldOutput>& folds, const GraspReportOpt
       }
       before.series.push_back(ser);
     }
-    std::string s = "## Accuracy over time (Fig. 6.17, 6.18)\n\n![accuracy over normalised time](accuracy-normalised-time.png)\n";
+    std::string s = "## Accuracy over time (Fig. 6.17, 6.18)\n\n" + normalised_link;
     if (any) {
-      report::WriteFigure(before, dir, "accuracy-before-touch");
-      figures.push_back("accuracy-before-touch");
-      s += "![accuracy before the touching point](accuracy-before-touch.png)\n\n";
+      s += figure(before, "accuracy-before-touch") + "\n";
       s += "Time before the touching point from which the accuracy stays at or above the threshold up to the touching point:\n\n| network |";
       for (double t : o.thresholds) s += fmt::format(" ≥ {:.1f} (ms) |", t);
       s += "\n|---|";

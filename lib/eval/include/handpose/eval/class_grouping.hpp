@@ -37,6 +37,12 @@ struct ClassGrouping {
 // Groups the grasp classes 1..C-1 of a C×C confusion matrix (rows true) by co-clustering its
 // grasp block into k groups (row labels; Dhillon 2001). Groups are numbered by their smallest
 // member class index, so the result does not depend on k-means' cluster numbering.
+// Removes the frames of every grasp class seen in fewer than `min_groups` distinct values of
+// `group` (one id per frame: the split's subject / object / trial) and renumbers the rest: a
+// class that one held-out group alone performed is missing from that fold's training set.
+io::GraspSamples DropClassesOfFewGroups(const io::GraspSamples& samples, const std::vector<std::int32_t>& group, int min_groups,
+                                        std::vector<std::string>* dropped);
+
 ClassGrouping GroupClassesByConfusion(const Eigen::MatrixXd& confusion_counts, const std::vector<std::string>& class_names,
                                       int k, std::uint64_t seed = 1);
 

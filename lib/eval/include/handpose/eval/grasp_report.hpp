@@ -24,6 +24,7 @@ struct GraspReportOptions {
   std::vector<double> thresholds = {0.7, 0.9};
   int area_class = 1;                 // grasp class of the area plots; <= 0: one plot per grasp class
   bool area_to_touch = false;         // normalise grasp begin .. touching point (Fig. 8.3)
+  bool figures = true;                // false: no gnuplot figures (tables and results.json only)
   std::string config_toml;            // the merged configuration (written to config.toml)
   nlohmann::json provenance = nlohmann::json::object();
   nlohmann::json extra = nlohmann::json::object();  // e.g. the co-clustering grouping

@@ -1,12 +1,15 @@
 // The real handpose-crossval binary: grasp / merge with the non-neural centroid network (no
 // libtorch needed): usage errors, a full run, one-fold runs with DONE markers that a rerun
 // skips, merge equal to the single run, parallel fold processes, and the task-grouping mode.
+// Only the single run renders figures (each PNG checked); the others pass --no-figures, since
+// gnuplot dominates the run time of these small cases.
 #include <filesystem>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
 #include "handpose/io/grasp_samples.hpp"
+#include "handpose/report/figure.hpp"
 #include "synthetic_grasps.hpp"
 #include "testing/testing.hpp"
 
@@ -67,30 +70,46 @@ TEST_F(CrossvalCli, FoldsSkipResumeMergeAndJobs) {
   EXPECT_TRUE(fs::exists(dir_ / "single" / "folds.json"));
   // The centroid baseline sees the class-dependent gaze spot: far below chance.
   EXPECT_LT(single["results"]["centroid"]["mean_error"].get<double>(), 0.5 * single["chance_error"].get<double>());
+  // Every figure renders at its requested size (heatmaps 800 x 700, line plots 960 x 600 px)
+  // and is linked from report.md.
+  const std::string md = testing::ReadText(dir_ / "single" / "report.md");
+  ASSERT_GE(single["figures"].size(), 4u);  // confusion, area, accuracy over time, before touch
+  for (const auto& f : single["figures"]) {
+    const std::string stem = f.get<std::string>();
+    const fs::path png = dir_ / "single" / (stem + ".png");
+    const report::PngInfo info = report::ReadPngInfo(png);
+    ASSERT_TRUE(info.valid) << png;
+    const bool heatmap = stem.rfind("confusion-", 0) == 0;
+    EXPECT_EQ(info.width, heatmap ? 800 : 960) << png;
+    EXPECT_EQ(info.height, heatmap ? 700 : 600) << png;
+    EXPECT_GT(fs::file_size(png), 5000u) << png;  // a blank 960 x 600 PNG is ~3 kB
+    EXPECT_GT(fs::file_size(dir_ / "single" / (stem + ".svg")), 2000u) << png;
+    EXPECT_NE(md.find("(" + stem + ".png)"), std::string::npos) << stem;
+  }
 
   // One fold per call, as a SLURM array would; the second call of fold 0 skips it.
   for (const char* k : {"0", "1", "2"}) {
-    r = RunApp("handpose-crossval", Args(common, {"--report", P("array"), "--fold", k}));
+    r = RunApp("handpose-crossval", Args(common, {"--report", P("array"), "--fold", k, "--no-figures"}));
     ASSERT_EQ(r.exit_code, 0) << r.err;
   }
   const fs::path fold0 = dir_ / "array" / "folds" / "fold-00-s1";
   ASSERT_TRUE(fs::exists(fold0 / "DONE"));
   EXPECT_FALSE(fs::exists(dir_ / "array" / "results.json"));  // one-fold runs write no report
   const auto stamp = fs::last_write_time(fold0 / "predictions.h5");
-  r = RunApp("handpose-crossval", Args(common, {"--report", P("array"), "--fold", "0"}));
+  r = RunApp("handpose-crossval", Args(common, {"--report", P("array"), "--fold", "0", "--no-figures"}));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.err.find("skipped"), std::string::npos) << r.err;
   EXPECT_EQ(fs::last_write_time(fold0 / "predictions.h5"), stamp);
   // A fold without its marker (an interrupted run) is redone by the next full run.
   fs::remove(dir_ / "array" / "folds" / "fold-01-s2" / "DONE");
-  r = RunApp("handpose-crossval", Args(common, {"--report", P("array")}));
+  r = RunApp("handpose-crossval", Args(common, {"--report", P("array"), "--no-figures"}));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.err.find("2 of 3 folds finished before"), std::string::npos) << r.err;
   EXPECT_EQ(fs::last_write_time(fold0 / "predictions.h5"), stamp);
 
   // merge of the fold folders = the single run.
   r = RunApp("handpose-crossval", {"merge", P("array/folds/fold-00-s1"), P("array/folds/fold-01-s2"), P("array/folds/fold-02-s3"),
-                                   "--report", P("merged")});
+                                   "--report", P("merged"), "--no-figures"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const json merged = Results(dir_ / "merged");
   EXPECT_EQ(merged["results"], single["results"]);
@@ -98,14 +117,14 @@ TEST_F(CrossvalCli, FoldsSkipResumeMergeAndJobs) {
   for (std::size_t k = 0; k < 3; ++k) EXPECT_EQ(merged["folds"][k]["networks"], single["folds"][k]["networks"]);
   EXPECT_EQ(merged["thesis"], single["thesis"]);
   // A folder of fold folders works too; a fold given twice does not.
-  r = RunApp("handpose-crossval", {"merge", P("array/folds"), "--report", P("merged2")});
+  r = RunApp("handpose-crossval", {"merge", P("array/folds"), "--report", P("merged2"), "--no-figures"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_EQ(Results(dir_ / "merged2")["results"], single["results"]);
   r = RunApp("handpose-crossval", {"merge", P("array/folds/fold-00-s1"), P("array/folds/fold-00-s1"), "--report", P("m3")});
   EXPECT_EQ(r.exit_code, 1) << r.err;
 
   // Parallel fold processes give the same numbers.
-  r = RunApp("handpose-crossval", Args(common, {"--report", P("jobs"), "--jobs", "3", "--threads", "3"}));
+  r = RunApp("handpose-crossval", Args(common, {"--report", P("jobs"), "--jobs", "3", "--threads", "3", "--no-figures"}));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.err.find("process"), std::string::npos) << r.err;
   EXPECT_EQ(Results(dir_ / "jobs")["results"], single["results"]);
@@ -120,7 +139,7 @@ TEST_F(CrossvalCli, TaskGroupingMode) {
   io::WriteGraspSamples(dir_ / "tasks.h5", s);
   auto r = RunApp("handpose-crossval", {"grasp", "--data", P("tasks.h5"), "--split", "subject", "--networks", "centroid",
                                         "--cocluster-network", "centroid", "--min-class-frames", "10", "--cocluster-groups", "2",
-                                        "--thesis-table", "6.5", "--jobs", "2", "--report", P("tasks")});
+                                        "--thesis-table", "6.5", "--no-figures", "--report", P("tasks")});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const json g = json::parse(testing::ReadText(dir_ / "tasks" / "grouping.json"));
   ASSERT_EQ(g["groups"].size(), 2u);
