@@ -153,6 +153,11 @@ TEST(SyncPipeline, TabletPoseAndPosesMatchTruth) {
   for (Eigen::Index i = 0; i < touch.rows(); ++i)
     for (int f = 0; f < 5; ++f) ASSERT_EQ(touch(i, 2 * f) == -1.0, ids(i, f) < 0);
   EXPECT_NEAR(h5.ReadScalar("sync/offset_s", "s"), r.clock.offset_s, 1e-12);
+  ASSERT_TRUE(r.events.ok);
+  EXPECT_NEAR(h5.ReadScalar("sync/events/offset_se_s", "s"), r.events.offset_se_s, 1e-12);
+  EXPECT_GT(r.events.offset_se_s, 0.0);
+  EXPECT_NEAR((h5.ReadScalar("sync/events/begin_intercept_s", "s") + h5.ReadScalar("sync/events/end_intercept_s", "s")) / 2,
+              r.clock.offset_s, 1e-9);
   EXPECT_GT(h5.ReadScalar("sync/margin", "1"), 0.1);
   EXPECT_EQ(h5.ReadStrings("dof_names").size(), 48u);
 }

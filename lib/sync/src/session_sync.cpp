@@ -632,6 +632,19 @@ void WriteSyncedSession(const fs::path& path, const SessionDescriptor& d, const 
   h5.WriteScalar("sync/coarse_offset_s", r.coarse_offset_s, "s");
   h5.WriteScalar("sync/second_best_offset_s", r.clock.global.second_offset_s, "s");
   h5.WriteScalar("sync/contact_threshold_mm", r.contact_threshold_mm, "mm");
+  h5.WriteScalar("sync/drift_se_ppm", r.clock.drift_se_ppm, "ppm");
+  if (r.events.ok) {  // the event clock fit (docs/sync.md §4)
+    h5.WriteScalar("sync/events/offset_se_s", r.events.offset_se_s, "s");
+    h5.WriteScalar("sync/events/line_drift_ppm", r.events.line_drift_ppm, "ppm");
+    h5.WriteScalar("sync/events/begin_intercept_s", r.events.begin_intercept_s, "s");
+    h5.WriteScalar("sync/events/end_intercept_s", r.events.end_intercept_s, "s");
+    h5.WriteScalar("sync/events/residual_sigma_ms", r.events.robust_sigma_ms, "ms");
+    h5.WriteScalar("sync/events/threshold_mm", r.event_threshold_mm, "mm");
+    h5.SetAttr("sync/events", "matched_touch_downs", r.events.matched_begins);
+    h5.SetAttr("sync/events", "matched_lift_offs", r.events.matched_ends);
+    h5.SetAttr("sync/events", "clusters", r.events.clusters);
+    h5.SetAttr("sync/events", "tip_marker_fingers", r.event_marker_fingers);
+  }
   const MismatchCurve& c = r.clock.global.curve;
   std::vector<double> frac(static_cast<std::size_t>(c.size()));
   for (int i = 0; i < c.size(); ++i) frac[static_cast<std::size_t>(i)] = c.Fraction(i);
