@@ -30,6 +30,12 @@ TEST(SyncCli, SynchronizesASessionAndReportsTheOffset) {
   const nlohmann::json j = nlohmann::json::parse(r.out.substr(brace == std::string::npos ? 0 : brace + 1));
   EXPECT_NEAR(j["offset_s"].get<double>(), -2.5, 0.003);
   EXPECT_GT(j["margin"].get<double>(), 0.1);
+  // The event clock fit ran and reports its uncertainty.
+  EXPECT_NE(r.out.find("touch-down and"), std::string::npos) << r.out;
+  EXPECT_TRUE(j["event_refinement"].get<bool>());
+  EXPECT_GT(j["offset_se_s"].get<double>(), 0.0);
+  EXPECT_LT(j["offset_se_s"].get<double>(), 0.01);
+  EXPECT_GT(j["events_matched"].get<int>(), 16);
   io::H5Reader h5(out, "handpose.session", 1);
   const Provenance p = h5.ReadProvenance();
   EXPECT_EQ(p.tool, "handpose-sync");
