@@ -176,7 +176,7 @@ TEST(StreamingPredictor, CApi) {
   hp_estimator* est = nullptr;
   EXPECT_EQ(hp_estimator_create(model, &est), HP_ERR_KIND);
   hp_predictor* pred = nullptr;
-  EXPECT_EQ(hp_predictor_create(model, static_cast<hp_prediction_mode>(7), &pred), HP_ERR_ARGUMENT);
+  EXPECT_EQ(hp_predictor_create(model, 7, &pred), HP_ERR_ARGUMENT);
   ASSERT_EQ(hp_predictor_create(model, HP_PREDICT_WINDOWED, &pred), HP_OK);
   hp_model_free(model);  // the predictor keeps it alive
   double pose[3];

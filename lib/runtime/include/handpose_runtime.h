@@ -96,7 +96,8 @@ HP_API hp_status hp_estimator_reset(hp_estimator* estimator);
 HP_API hp_status hp_estimator_update(hp_estimator* estimator, const hp_contact* contacts, int num_contacts,
                                      double* pose, int pose_capacity, hp_frame_info* info);
 
-HP_API hp_status hp_predictor_create(const hp_model* model, hp_prediction_mode mode, hp_predictor** out);
+/* mode: an hp_prediction_mode (an int, so that any value from an FFI is a defined call). */
+HP_API hp_status hp_predictor_create(const hp_model* model, int mode, hp_predictor** out);
 HP_API void hp_predictor_free(hp_predictor* predictor);
 HP_API hp_status hp_predictor_reset(hp_predictor* predictor); /* a new trial: empty window, zero state */
 /* One frame: sample holds hp_model_num_channels() raw values (a frame without gaze: valid 0,

@@ -203,7 +203,7 @@ HP_API int hp_model_sequence_length(const hp_model* model) {
   return model != nullptr && model->grasp ? model->grasp->data().sequence_length : -1;
 }
 
-HP_API hp_status hp_predictor_create(const hp_model* model, hp_prediction_mode mode, hp_predictor** out) {
+HP_API hp_status hp_predictor_create(const hp_model* model, int mode, hp_predictor** out) {
   if (model == nullptr || out == nullptr) return SetError(HP_ERR_ARGUMENT, "hp_predictor_create: null argument");
   *out = nullptr;
   if (!model->grasp)
@@ -211,7 +211,7 @@ HP_API hp_status hp_predictor_create(const hp_model* model, hp_prediction_mode m
   if (mode != HP_PREDICT_WINDOWED && mode != HP_PREDICT_STREAMING)
     return SetError(HP_ERR_ARGUMENT, "hp_predictor_create: mode must be HP_PREDICT_WINDOWED or HP_PREDICT_STREAMING");
   return Guard([&] {
-    *out = new hp_predictor(model->grasp, static_cast<handpose::runtime::PredictionMode>(static_cast<int>(mode)));
+    *out = new hp_predictor(model->grasp, static_cast<handpose::runtime::PredictionMode>(mode));
     return Ok();
   });
 }
