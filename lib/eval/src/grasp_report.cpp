@@ -363,6 +363,8 @@ json WriteGraspReport(const std::vector<FoldOutput>& folds, const GraspReportOpt
         fig.y_label = "likelihood (stacked)";
         fig.y_min = 0;
         fig.y_max = 1.0001;
+        fig.x_min = 0;  // the steps exactly, no empty strip after the last one
+        fig.x_max = std::max(1, o.steps - 1);
         const json& m = a["mean_likelihood"];
         std::vector<double> cum(m.size(), 0.0);
         std::vector<report::Series> layers;
