@@ -353,6 +353,18 @@ SyncResult SynchronizeSession(const SessionDescriptor& d, const SyncOptions& o) 
                            r.events.offset_s, eo.fit_drift ? r.events.drift_ppm : r.clock.drift_ppm, eo, context);
       if (refit.ok) r.events = refit;
     }
+    if (r.events.ok && !touch_events.empty()) {
+      // The count clock is right to a few ms: an event clock that disagrees by more than
+      // the matching window in the middle of the log matched the wrong transitions.
+      const double mid = (touch_events.front().time_s + touch_events.back().time_s) / 2;
+      const double gap = r.events.offset_s + r.events.drift_ppm * 1e-6 * mid -
+                         (r.clock.offset_s + r.clock.drift_ppm * 1e-6 * mid);
+      if (std::abs(gap) > o.events.first_window_s) {
+        LogWarn("{}: the event clock differs from the contact-count clock by {:+.1f} ms; kept the count clock",
+                context, gap * 1e3);
+        r.events.ok = false;
+      }
+    }
     if (!r.events.ok && d.sync.fit_drift) {
       OffsetOptions fine = oo;
       fine.center_s = r.clock.global.offset_s;
