@@ -43,9 +43,9 @@ std::vector<gaze::GraspRecording> LoadAll(const std::string& dir, const gaze::Re
 // --- gaze-lead ------------------------------------------------------------------------
 
 struct LeadConfig {
-  std::string dir, out, method = "idt", gaze_outside = "invalidate";
+  std::string dir, out, onset = "dwell", method = "idt", gaze_outside = "invalidate";
   double velocity_deg_s = 30, dispersion_deg = 1.5, min_duration_s = 0.1, max_gap_s = 0.075;
-  double min_confidence = 0.6, margin_px = 4, lookback_s = 2.0;
+  double min_confidence = 0.6, margin_deg = 2.0, max_excursion_s = 0.1, max_touch_gap_s = 0.5, lookback_s = 2.0;
   std::int64_t hold_frames = 12;
   bool figures = true;
 };
@@ -56,8 +56,11 @@ void RunGazeLead(const LeadConfig& c, RunContext& ctx) {
   o.fixations.ivt = {c.velocity_deg_s, c.min_duration_s, c.max_gap_s};
   o.fixations.idt = {c.dispersion_deg, c.min_duration_s, c.max_gap_s};
   o.min_confidence = c.min_confidence;
-  o.box_margin_px = c.margin_px;
+  o.onset = gaze::ParseLeadOnset(c.onset);
+  o.box_margin_deg = c.margin_deg;
+  o.max_excursion_s = c.max_excursion_s;
   o.lookback_s = c.lookback_s;
+  o.max_touch_gap_s = c.max_touch_gap_s;
   o.box_hold_frames = c.hold_frames;
   gaze::RecordingLoadOptions lo;
   lo.out_of_frame = ParseOutOfFrame(c.gaze_outside);
@@ -349,24 +352,27 @@ std::vector<CommandSpec> Commands() {
   static SegConfig seg;
   std::vector<CommandSpec> out;
   out.push_back({"gaze-lead", "Gaze lead: first fixation on the target object -> touching point, per grasp.",
-                 "Detects fixations (I-DT or I-VT) in every recording under DIR, finds per annotated grasp the first "
-                 "fixation whose centroid lies on the target object's box (searching from the grasp begin minus "
-                 "--lookback, never before the previous grasp ended) and reports touch - fixation start (thesis §5.1, "
-                 "mean 0.726 s). Writes gaze_lead.csv, a table (md/csv/tex) and figures (bars per grasp as fig. 5.2, "
+                 "Per annotated grasp, walks back from the touching point while the gaze stays on the target object's box "
+                 "(grown by --box-margin degrees; off-target gaze in the last --max-touch-gap s before contact is skipped) "
+                 "and reports touch - the start of that final look (thesis §5.1, ""mean 0.726 s). Writes gaze_lead.csv, a table (md/csv/tex) and figures (bars per grasp as fig. 5.2, "
                  "and a histogram, PNG+SVG).",
                  "handpose-analyze gaze-lead recordings/ --out reports/gaze-lead --json",
                  [](CLI::App& app) {
                    app.add_option("dir", lead.dir, "Recording folder (recording.toml) or a folder of them")
                        ->required()->check(cli::ExistingPath());
                    app.add_option("--out", lead.out, "Output folder (default DIR/analysis)");
-                   app.add_option("--method", lead.method, "Fixation detector: idt or ivt")->capture_default_str();
+                   app.add_option("--onset", lead.onset, "Look onset: dwell (first sample of the final dwell on the box) or fixation")
+                       ->capture_default_str();
+                   app.add_option("--method", lead.method, "Fixation detector for --onset fixation: idt or ivt")->capture_default_str();
                    app.add_option("--velocity-threshold", lead.velocity_deg_s, "I-VT threshold (deg/s)")->capture_default_str();
                    app.add_option("--dispersion-threshold", lead.dispersion_deg, "I-DT threshold (deg)")->capture_default_str();
                    app.add_option("--min-duration", lead.min_duration_s, "Shortest fixation (s)")->capture_default_str();
                    app.add_option("--max-gap", lead.max_gap_s, "Largest sample gap inside a fixation (s)")->capture_default_str();
                    app.add_option("--min-confidence", lead.min_confidence, "Gaze confidence threshold")->capture_default_str();
-                   app.add_option("--box-margin", lead.margin_px, "Box margin (px)")->capture_default_str();
-                   app.add_option("--lookback", lead.lookback_s, "Search start before the grasp begin (s)")->capture_default_str();
+                   app.add_option("--box-margin", lead.margin_deg, "Gaze this far outside the box still counts (deg)")->capture_default_str();
+                   app.add_option("--max-excursion", lead.max_excursion_s, "Out-of-box gaze tolerated inside a dwell (s)")->capture_default_str();
+                   app.add_option("--max-touch-gap", lead.max_touch_gap_s, "Off-target gaze skipped just before the touch (s)")->capture_default_str();
+                   app.add_option("--lookback", lead.lookback_s, "Earliest look onset before the grasp begin (s)")->capture_default_str();
                    app.add_option("--box-hold", lead.hold_frames, "Use a box this many frames away if missing")->capture_default_str();
                    app.add_option("--gaze-outside", lead.gaze_outside, "Gaze outside the image: error|keep|clamp|invalidate")->capture_default_str();
                    app.add_flag("!--no-figures", lead.figures, "Skip the gnuplot figures");

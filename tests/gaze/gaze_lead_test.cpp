@@ -38,7 +38,13 @@ Scenario MakeScenario() {
   return s;
 }
 
-class GazeLeadTest : public ::testing::TestWithParam<FixationMethod> {};
+struct LeadMode {
+  LeadOnset onset;
+  FixationMethod method;
+  std::string name;
+};
+
+class GazeLeadTest : public ::testing::TestWithParam<LeadMode> {};
 
 TEST_P(GazeLeadTest, RecoversScriptedLeadWithinOneFrame) {
   testing::TempDir tmp;
@@ -49,7 +55,8 @@ TEST_P(GazeLeadTest, RecoversScriptedLeadWithinOneFrame) {
                                           [](int) { return true; }, false);
   const GraspRecording rec = LoadGraspRecording(ReadGraspRecordingDescriptor(built.descriptor));
   GazeLeadOptions o;
-  o.fixations.method = GetParam();
+  o.onset = GetParam().onset;
+  o.fixations.method = GetParam().method;
   const auto leads = MeasureGazeLeads(rec, o);
   ASSERT_EQ(leads.size(), 3u);
   const double frame = 1.0 / 24;
@@ -57,12 +64,14 @@ TEST_P(GazeLeadTest, RecoversScriptedLeadWithinOneFrame) {
   for (std::size_t i = 0; i < 2; ++i) {
     ASSERT_TRUE(leads[i].found) << i;
     EXPECT_FALSE(leads[i].censored);
-    EXPECT_NEAR(leads[i].lead_s, sc.truth_lead[i], frame) << "grasp " << i << " (" << ToString(GetParam()) << ")";
-    // The detected fixation can only start at or after the scripted landing.
-    EXPECT_LE(leads[i].lead_s, sc.truth_lead[i] + 1e-9);
+    EXPECT_NEAR(leads[i].lead_s, sc.truth_lead[i], frame) << "grasp " << i << " (" << GetParam().name << ")";
+    // A detected fixation can only start at or after the scripted landing; the dwell may
+    // start one 60 Hz sample early, when the saccade's last sample falls inside the margin.
+    const double early = o.onset == LeadOnset::kDwell ? 1.0 / 60 : 0.0;
+    EXPECT_LE(leads[i].lead_s, sc.truth_lead[i] + early + 1e-9);
     sum += leads[i].lead_s;
-    std::printf("%s grasp %zu: lead %.4f s (truth %.4f s)\n", std::string(ToString(GetParam())).c_str(), i,
-                leads[i].lead_s, sc.truth_lead[i]);
+    std::printf("%s grasp %zu: lead %.4f s (truth %.4f s)\n", GetParam().name.c_str(), i, leads[i].lead_s,
+                sc.truth_lead[i]);
   }
   EXPECT_NEAR(sum / 2, (0.726 + 0.56) / 2, frame);
   EXPECT_FALSE(leads[2].found);
@@ -72,8 +81,17 @@ TEST_P(GazeLeadTest, RecoversScriptedLeadWithinOneFrame) {
   EXPECT_NEAR(leads[1].touch_s, 7.5, 1e-9);
 }
 
-INSTANTIATE_TEST_SUITE_P(Methods, GazeLeadTest, ::testing::Values(FixationMethod::kIvt, FixationMethod::kIdt),
-                         [](const auto& info) { return std::string(ToString(info.param)); });
+INSTANTIATE_TEST_SUITE_P(Modes, GazeLeadTest,
+                         ::testing::Values(LeadMode{LeadOnset::kDwell, FixationMethod::kIdt, "dwell"},
+                                           LeadMode{LeadOnset::kFixation, FixationMethod::kIvt, "fixation_ivt"},
+                                           LeadMode{LeadOnset::kFixation, FixationMethod::kIdt, "fixation_idt"}),
+                         [](const auto& info) { return info.param.name; });
+
+TEST(GazeLead, OnsetNames) {
+  EXPECT_EQ(ParseLeadOnset("dwell"), LeadOnset::kDwell);
+  EXPECT_EQ(ToString(ParseLeadOnset("fixation")), "fixation");
+  EXPECT_THROW(ParseLeadOnset("first"), ConfigError);
+}
 
 TEST(GazeLead, FixationAlreadyOnTargetIsCensored) {
   testing::TempDir tmp;

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <map>
 #include <numbers>
+#include <optional>
 
 #include <fmt/format.h>
 #include <opencv2/imgproc.hpp>
@@ -11,6 +12,7 @@
 #include "cv_image.hpp"
 #include "handpose/core/error.hpp"
 #include "handpose/core/logging.hpp"
+#include "handpose/core/units.hpp"
 
 namespace handpose::gaze {
 
@@ -34,12 +36,21 @@ std::vector<std::size_t> ByBegin(const io::GraspAnnotationSet& set) {
 
 }  // namespace
 
+LeadOnset ParseLeadOnset(std::string_view name) {
+  if (name == "dwell") return LeadOnset::kDwell;
+  if (name == "fixation") return LeadOnset::kFixation;
+  throw ConfigError(fmt::format("gaze lead onset: expected dwell or fixation, got '{}'", name));
+}
+
+std::string_view ToString(LeadOnset onset) { return onset == LeadOnset::kDwell ? "dwell" : "fixation"; }
+
 std::vector<GazeLead> MeasureGazeLeads(const GraspRecording& rec, const GazeLeadOptions& o) {
   if (rec.boxes.boxes.empty())
     throw InputError::At(rec.descriptor.path.string(), "boxes", "object boxes (the gaze lead needs the target object)",
                          "none");
   const GazeTrace trace = VideoClockTrace(rec, o.min_confidence);
-  const std::vector<Fixation> fixations = DetectFixations(trace, o.fixations);
+  const std::vector<Fixation> fixations =
+      o.onset == LeadOnset::kFixation ? DetectFixations(trace, o.fixations) : std::vector<Fixation>{};
   const double t0 = rec.video.frame_times_s.front();
   const auto frame = rec.frame_size();
   std::vector<GazeLead> out;
@@ -59,22 +70,58 @@ std::vector<GazeLead> MeasureGazeLeads(const GraspRecording& rec, const GazeLead
     lead.object = rec.annotation_objects[i];
     lead.begin_s = begin_c - t0;
     lead.touch_s = touch_c - t0;
-    for (const Fixation& f : fixations) {
-      if (f.end_s < window_start) continue;
-      if (f.start_s > touch_c) break;
-      const double mid = 0.5 * (f.start_s + f.end_s);
-      const io::ObjectBox* box = rec.BoxNear(rec.NearestFrame(mid), lead.object, o.box_hold_frames);
-      if (!box) continue;
-      const Eigen::Vector2d px = io::NormToPixels(f.centroid_norm, frame);
-      const double m = o.box_margin_px;
-      if (px.x() >= box->x_px - m && px.x() <= box->x_px + box->w_px + m && px.y() >= box->y_px - m &&
-          px.y() <= box->y_px + box->h_px + m) {
-        lead.found = true;
-        lead.censored = f.start_s < window_start;
-        lead.fixation_start_s = f.start_s - t0;
-        lead.lead_s = touch_c - f.start_s;
-        break;
+    // At the image centre of the pinhole scene camera (fixation.hpp): f tan(margin).
+    const double focal_px = 0.5 * frame.width_px / std::tan(0.5 * rec.descriptor.camera_hfov_deg * kRadPerDeg);
+    const double margin_px = focal_px * std::tan(o.box_margin_deg * kRadPerDeg);
+    const auto on_box = [&](double t, const Eigen::Vector2d& position_norm) {
+      const io::ObjectBox* box = rec.BoxNear(rec.NearestFrame(t), lead.object, o.box_hold_frames);
+      if (!box) return false;
+      const Eigen::Vector2d px = io::NormToPixels(position_norm, frame);
+      return px.x() >= box->x_px - margin_px && px.x() <= box->x_px + box->w_px + margin_px &&
+             px.y() >= box->y_px - margin_px && px.y() <= box->y_px + box->h_px + margin_px;
+    };
+    // Walk back from the touch: off-target gaze just before contact is skipped (the eyes may
+    // already move on, thesis §6.4); then the dwell runs back while the gaze stays on the
+    // box. Searching forward for the first on-target look after the window start instead
+    // would pick up the end of an earlier dwell on the same object.
+    std::optional<double> opening;
+    if (o.onset == LeadOnset::kDwell) {
+      auto it = std::upper_bound(trace.time_s.begin(), trace.time_s.end(), touch_c);
+      double last_on = 0;
+      for (auto i = static_cast<std::size_t>(it - trace.time_s.begin()); i-- > 0;) {
+        const double t = trace.time_s[i];
+        if (t < window_start) {
+          lead.censored = opening.has_value();
+          break;
+        }
+        if (!trace.valid[i]) continue;
+        if (on_box(t, trace.position_norm[i])) {
+          opening = last_on = t;
+        } else if (opening ? last_on - t > o.max_excursion_s : touch_c - t > o.max_touch_gap_s) {
+          break;
+        }
       }
+    } else {
+      // The same walk over fixations (centroid on the box); any off-target fixation ends it.
+      auto it = std::upper_bound(fixations.begin(), fixations.end(), touch_c,
+                                 [](double t, const Fixation& f) { return t < f.start_s; });
+      while (it != fixations.begin()) {
+        const Fixation& f = *--it;
+        if (f.end_s < window_start) break;
+        if (on_box(0.5 * (f.start_s + f.end_s), f.centroid_norm)) {
+          opening = f.start_s;
+          lead.censored = f.start_s < window_start;
+        } else if (opening || touch_c - f.end_s > o.max_touch_gap_s) {
+          break;
+        }
+      }
+    }
+    if (opening) {
+      lead.found = true;
+      lead.fixation_start_s = *opening - t0;
+      lead.lead_s = touch_c - *opening;
+    } else {
+      lead.censored = false;
     }
     out.push_back(lead);
   }

@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <limits>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "handpose/gaze/fixation.hpp"
@@ -16,13 +17,33 @@
 
 namespace handpose::gaze {
 
+// Where the final approach's look at the target begins:
+// kDwell: the first usable gaze sample of the final dwell on the target's box (area-of-
+//   interest entry), tolerating out-of-box excursions up to max_excursion_s (noise, a
+//   blink's edges); robust to the scene camera turning with the head while the eyes hold
+//   the object, which stretches a fixation in image coordinates past I-DT/I-VT thresholds.
+// kFixation: the start of the first fixation (I-DT or I-VT) of the final run of on-target
+//   fixations; detection delays it whenever head motion splits or shortens fixations.
+enum class LeadOnset { kDwell, kFixation };
+LeadOnset ParseLeadOnset(std::string_view name);  // "dwell" | "fixation"; throws ConfigError
+std::string_view ToString(LeadOnset onset);
+
 struct GazeLeadOptions {
-  FixationOptions fixations;
+  LeadOnset onset = LeadOnset::kDwell;
+  FixationOptions fixations;     // kFixation only
   double min_confidence = 0.6;
-  double box_margin_px = 4;     // a fixation centroid this close outside the box still counts
-  // The search for the first fixation on the target starts at begin - lookback_s,
-  // but never before the previous grasp of the recording ended.
+  // Gaze this close outside the box still counts as on the target: eye-tracker accuracy
+  // (0.5-1 deg) plus looks just above a bottle's top for top grasps (thesis fig. 6.7).
+  double box_margin_deg = 2.0;
+  double max_excursion_s = 0.1;  // kDwell: longer out-of-box runs end the dwell
+  // The lead is measured to the first fixation of the final dwell on the target: the run of
+  // consecutive on-target fixations that ends at the touching point. The run may reach back
+  // to begin - lookback_s, but never before the previous grasp of the recording ended
+  // (reaching that bound marks the lead censored).
   double lookback_s = 2.0;
+  // Off-target fixations that end within this time before the touch are skipped (the eyes
+  // may already leave the object at contact, thesis §6.4); later ones end the search.
+  double max_touch_gap_s = 0.5;
   std::int64_t box_hold_frames = 12;  // use a box up to this many frames away when one is missing
 };
 
