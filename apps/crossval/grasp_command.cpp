@@ -392,11 +392,16 @@ void Run(const GraspConfig& cfg, cli::RunContext& ctx) {
     const auto net = static_cast<std::size_t>(it - cfg.networks.begin());
     Eigen::MatrixXd counts = Eigen::MatrixXd::Zero(samples.num_classes(), samples.num_classes());
     for (const auto& f : first) counts += eval::ConfusionCounts(f.test.label, eval::Argmax(f.likelihoods[net]), samples.num_classes());
-    const eval::ClassGrouping grouping = eval::GroupClassesByConfusion(counts, samples.class_names, cfg.cocluster_groups, ctx.common().seed);
+    // Fewer grasp classes left than groups asked for (small scales, dropped classes): one group per class at most.
+    const int k = std::min(cfg.cocluster_groups, samples.num_classes() - 1);
+    if (k < cfg.cocluster_groups)
+      LogWarn("co-clustering: {} groups asked for, but only {} grasp classes remain; using {} groups", cfg.cocluster_groups,
+              samples.num_classes() - 1, k);
+    const eval::ClassGrouping grouping = eval::GroupClassesByConfusion(counts, samples.class_names, k, ctx.common().seed);
     eval::WriteGrouping(report_dir / "grouping.json", grouping);
     json g = json::array();
     for (std::size_t i = 0; i < grouping.members.size(); ++i) g.push_back({{"name", grouping.group_names[i]}, {"members", grouping.members[i]}});
-    ro.extra["cocluster_grouping"] = {{"network", cfg.cocluster_network}, {"k", cfg.cocluster_groups}, {"groups", g},
+    ro.extra["cocluster_grouping"] = {{"network", cfg.cocluster_network}, {"k", k}, {"k_requested", cfg.cocluster_groups}, {"groups", g},
                                       {"first_pass_mean_error", r1["results"][cfg.cocluster_network]["mean_error"]},
                                       {"first_pass_mean_grasp_error", r1["results"][cfg.cocluster_network]["mean_grasp_error"]},
                                       {"first_pass_classes", samples.num_classes()}};
