@@ -263,6 +263,11 @@ void RunPrepareVr(const VrConfig& c, RunContext& ctx) {
   io::WriteGraspSamples(c.out, s);
   ctx.summary()["rows"] = sum.frames;
   ctx.summary()["grasp_rows"] = sum.grasp_frames;
+  ctx.summary()["rejected_grasps"] = sum.rejected_grasps;
+  ctx.summary()["rejected_rows"] = sum.rejected_rows;
+  if (sum.rejected_grasps > 0)
+    LogInfo("{}: {} rejected grasps ({} rows) left out (annotations' reject column)", c.annotations, sum.rejected_grasps,
+            sum.rejected_rows);
   ctx.AddOutput("samples", c.out);
 }
 

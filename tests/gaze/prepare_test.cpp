@@ -302,5 +302,30 @@ TEST(Prepare, VrRowsCarryTheLeapVectorAndGazePoint) {
   EXPECT_THROW(PrepareVrSamples(in, {}), InputError);
 }
 
+TEST(Prepare, VrRejectedGraspsAreLeftOut) {
+  testing::TempDir tmp;
+  testing::WriteText(tmp / "leap.json", LeapJson(180, 90));  // 2 s at 90 Hz
+  std::string g = "time_s,x_mm,y_mm,z_mm,confidence\n";
+  for (int k = 0; k < 240; ++k) g += fmt::format("{:.6f},{},{},{},0.95\n", 5 + k / 120.0, k, 2 * k, -300);
+  testing::WriteText(tmp / "gaze3d.csv", g);
+  // Rows at 30 Hz: grasp 1 (kept) covers rows 6..15 (0.2..0.5 s), grasp 2 (rejected) rows 30..45.
+  testing::WriteText(tmp / "ann.csv",
+                     "trial,grasp,begin_s,touch_s,end_s,reject\n"
+                     "vr1,neck_normal,0.2,0.3,0.5,\n"
+                     "vr1,top_precision,1.0,1.2,1.5,wrong_grasp\n");
+  VrRecordingInput in{tmp / "leap.json", tmp / "gaze3d.csv", tmp / "ann.csv", "vr1", "s1", "bottle", {}};
+  PrepareSummary sum;
+  const io::GraspSamples s = PrepareVrSamples(in, {}, &sum);
+  EXPECT_EQ(sum.rejected_grasps, 1);
+  EXPECT_EQ(sum.rejected_rows, 16);
+  EXPECT_EQ(s.size(), 60 - 16);
+  for (std::size_t r = 0; r < s.label.size(); ++r) {
+    const int k = s.frame_index[r];
+    EXPECT_FALSE(k >= 30 && k <= 45) << "row " << k << " of the rejected grasp was kept";
+    EXPECT_EQ(s.label[r], k >= 6 && k <= 15 ? 3 : 0) << k;
+  }
+  EXPECT_EQ(std::count(s.label.begin(), s.label.end(), 4), 0);
+}
+
 }  // namespace
 }  // namespace handpose::gaze

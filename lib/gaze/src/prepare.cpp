@@ -320,6 +320,7 @@ io::GraspSamples PrepareVrSamples(const VrRecordingInput& in, const VrPrepareOpt
   const io::GraspAnnotationSet probe = io::ReadGraspAnnotations(in.annotations, {classes, std::nullopt});
   io::AnnotationReadOptions ao{classes, probe.unit == io::AnnotationUnit::kFrames ? static_cast<double>(n) : (t1 - t0) + dt};
   const io::GraspAnnotationSet ann = io::ReadGraspAnnotations(in.annotations, ao);
+  for (const auto& a : ann.items) sum.rejected_grasps += !a.reject.empty();
   auto to_time = [&](double v) { return ann.unit == io::AnnotationUnit::kFrames ? v * dt : v; };
 
   // Leap frames with a usable 24-D vector, by time.
@@ -351,11 +352,19 @@ io::GraspSamples PrepareVrSamples(const VrRecordingInput& in, const VrPrepareOpt
     if (std::abs(hands[h].first - t) > gap || std::abs(gaze[usable_gaze[g]].time_s - t) > gap) continue;
     std::int32_t label = 0, touch = -1;
     const double rel = t - t0;
+    bool rejected = false;
     for (const auto& a : ann.items)
       if (rel >= to_time(a.begin) - 1e-9 && rel <= to_time(a.end) + 1e-9) {
         label = a.grasp_id;
+        rejected = !a.reject.empty();
         if (a.touch) touch = static_cast<std::int32_t>(std::lround(to_time(*a.touch) / dt));
       }
+    // A rejected grasp (§7.1) is left out entirely: its label may not be the grasp performed,
+    // and labelling its frames idle would teach the network that reaching is idle.
+    if (rejected) {
+      ++sum.rejected_rows;
+      continue;
+    }
     out.label.push_back(label);
     out.trial.push_back(0);
     out.subject.push_back(0);

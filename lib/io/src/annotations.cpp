@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <optional>
 
 #include "gaze_text_internal.hpp"
 #include "handpose/core/error.hpp"
@@ -99,6 +100,7 @@ GraspAnnotationSet ReadGraspAnnotations(const fs::path& path, const AnnotationRe
                          "columns begin_s,touch_s,end_s (seconds) or begin_frame,touch_frame,end_frame (frames)",
                          fmt::format("columns [{}]", csv.cols.Joined()));
   }
+  const std::optional<std::size_t> c_reject = csv.cols.Find("reject");
   const bool frames = set.unit == AnnotationUnit::kFrames;
   const char* unit_word = frames ? "frames" : "s";
 
@@ -135,6 +137,7 @@ GraspAnnotationSet ReadGraspAnnotations(const fs::path& path, const AnnotationRe
     a.begin = value(c_begin);
     a.end = value(c_end);
     if (!gaze_text::TrimView(row[c_touch]).empty()) a.touch = value(c_touch);
+    if (c_reject) a.reject = std::string(gaze_text::TrimView(row[*c_reject]));
     const double touch = a.touch.value_or(a.begin);
     if (!(a.begin <= touch && touch <= a.end) || !(a.begin < a.end)) {
       throw InputError::At(csv.file, LineLabel(line), "begin <= touch <= end with begin < end",

@@ -42,6 +42,7 @@ struct PrepareSummary {
   std::int64_t frames = 0, grasp_frames = 0, gaze_valid_frames = 0;
   std::int64_t crops_without_hand = 0;  // crop centred on the last centroid (or the frame centre)
   std::int64_t detector_frames_without_box = 0;
+  std::int64_t rejected_grasps = 0, rejected_rows = 0;  // annotations with a reject reason: left out
   std::vector<std::string> recordings;
 };
 

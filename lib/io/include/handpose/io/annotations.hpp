@@ -24,6 +24,9 @@ struct GraspAnnotation {
   double begin = 0;          // in `unit` of the set
   std::optional<double> touch;  // touching point; empty cell = not annotated
   double end = 0;
+  // Optional `reject` column: why the experimenter rejected this grasp (thesis §7.1: more
+  // than two tries, tracking glitches, a grasp other than the instructed one); empty = kept.
+  std::string reject;
   std::size_t line = 0;      // 1-based line in the CSV, for messages
 };
 
@@ -44,6 +47,7 @@ struct AnnotationReadOptions {
 // CSV with a header naming the unit through the column names:
 //   trial,grasp,begin_s,touch_s,end_s        (times in seconds)
 //   trial,grasp,begin_frame,touch_frame,end_frame   (frame indices, integers)
+// plus optional columns (e.g. object; reject = a reason, empty to keep the grasp).
 // `grasp` is a name (case, '-', '_' and ' ' ignored) or a 1-based id. Errors
 // (InputError naming file and line): missing column, unknown grasp, bad
 // number, begin <= touch <= end violated, outside the recording, or two
