@@ -244,13 +244,24 @@ void RunPrepare(const PrepConfig& c, RunContext& ctx) {
 }
 
 struct VrConfig {
-  std::string leap, gaze3d, annotations, out, trial, subject, object;
+  std::string recording, leap, gaze3d, annotations, out, trial, subject, object;
   std::vector<std::string> classes;
   double fps = 30, min_confidence = 0.6, normal_offset_mm = 1.0;
 };
 
 void RunPrepareVr(const VrConfig& c, RunContext& ctx) {
-  gaze::VrRecordingInput in{c.leap, c.gaze3d, c.annotations, c.trial, c.subject, c.object, c.classes};
+  gaze::VrRecordingInput in;
+  if (!c.recording.empty()) in = gaze::ReadVrRecordingDescriptor(c.recording);
+  // Flags given on the command line override the descriptor's entries.
+  if (!c.leap.empty()) in.leap = c.leap;
+  if (!c.gaze3d.empty()) in.gaze3d = c.gaze3d;
+  if (!c.annotations.empty()) in.annotations = c.annotations;
+  if (!c.trial.empty()) in.trial = c.trial;
+  if (!c.subject.empty()) in.subject = c.subject;
+  if (!c.object.empty()) in.object = c.object;
+  if (!c.classes.empty()) in.class_names = c.classes;
+  for (const auto& [flag, value] : {std::pair{"--leap", &in.leap}, {"--gaze3d", &in.gaze3d}, {"--annotations", &in.annotations}})
+    if (value->empty()) throw UsageError(fmt::format("prepare-vr: give a recording (recording.toml or its folder) or {}", flag));
   gaze::VrPrepareOptions o;
   o.fps = c.fps;
   o.min_confidence = c.min_confidence;
@@ -429,11 +440,13 @@ std::vector<CommandSpec> Commands() {
   out.push_back({"prepare-vr", "VR samples from a Leap recording and a 3-D gaze CSV (thesis §7.2).",
                  "Rows on a uniform --fps grid from the first Leap frame with the 24-D hand vector (wrist, palm, palm + "
                  "normal, fingertips; mm) and the nearest usable 3-D gaze point; rows missing either are left out.",
-                 "handpose-analyze prepare-vr --leap hand.json --gaze3d gaze3d.csv --annotations ann.csv --out vr.h5",
+                 "handpose-analyze prepare-vr recordings/V1_VO1 --out vr.h5",
                  [](CLI::App& app) {
-                   app.add_option("--leap", vr.leap, "Leap JSON")->required()->check(cli::ExistingPath());
-                   app.add_option("--gaze3d", vr.gaze3d, "3-D gaze CSV (time_s,x_mm,y_mm,z_mm[,confidence])")->required()->check(cli::ExistingPath());
-                   app.add_option("--annotations", vr.annotations, "Grasp annotations")->required()->check(cli::ExistingPath());
+                   app.add_option("recording", vr.recording, "VR recording descriptor (recording.toml) or its folder")
+                       ->check(cli::ExistingPath());
+                   app.add_option("--leap", vr.leap, "Leap JSON (overrides the descriptor's)")->check(cli::ExistingPath());
+                   app.add_option("--gaze3d", vr.gaze3d, "3-D gaze CSV (time_s,x_mm,y_mm,z_mm[,confidence])")->check(cli::ExistingPath());
+                   app.add_option("--annotations", vr.annotations, "Grasp annotations")->check(cli::ExistingPath());
                    app.add_option("--out", vr.out, "Output samples.h5")->required();
                    app.add_option("--trial", vr.trial, "Trial name");
                    app.add_option("--subject", vr.subject, "Subject name");

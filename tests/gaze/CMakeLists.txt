@@ -4,4 +4,7 @@ handpose_glob_tests(gaze DEPS handpose::gaze handpose::synth opencv_core opencv_
 # The CLI tests run the real tool.
 if(TARGET handpose-analyze AND TARGET test_gaze_cli)
   add_dependencies(test_gaze_cli handpose-analyze)
+  if(TARGET handpose-synth)
+    add_dependencies(test_gaze_cli handpose-synth)
+  endif()
 endif()

@@ -88,5 +88,42 @@ TEST(AnalyzeCli, ExitCodes) {
   EXPECT_NE(r.out.find("gaze-lead"), std::string::npos);
 }
 
+// prepare-vr from a simulated VR recording's descriptor alone (the simulator's
+// annotations carry rejected grasps, which must be left out).
+TEST(AnalyzeCli, PrepareVrFromTheDescriptor) {
+  testing::TempDir tmp;
+  auto r = RunApp("handpose-synth", {"grasp", "--experiment", "vr", "--scale", "0.02", "--seed", "3", "--out",
+                                     (tmp / "vr").string(), "--quiet"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  fs::path rec;
+  for (const auto& e : fs::directory_iterator(tmp / "vr"))
+    if (fs::exists(e.path() / "recording.toml") && (rec.empty() || e.path() < rec)) rec = e.path();
+  ASSERT_FALSE(rec.empty());
+  r = RunApp("handpose-analyze", {"prepare-vr", rec.string(), "--out", (tmp / "vr.h5").string(), "--json", "--quiet"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  const io::GraspSamples s = io::ReadGraspSamples(tmp / "vr.h5");
+  EXPECT_TRUE(s.has_vr());
+  EXPECT_EQ(j["rows"].get<std::int64_t>(), s.size());
+  EXPECT_GT(j["grasp_rows"].get<std::int64_t>(), 0);
+  EXPECT_EQ(s.trial_names.at(0), rec.filename().string());
+  // The same rows as when every file is given as a flag.
+  r = RunApp("handpose-analyze", {"prepare-vr", "--leap", (rec / "leap.json").string(), "--gaze3d",
+                                  (rec / "gaze.csv").string(), "--annotations", (rec / "annotations.csv").string(),
+                                  "--out", (tmp / "vr2.h5").string(), "--json", "--quiet"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(nlohmann::json::parse(r.out)["rows"], j["rows"]);
+  // Neither a descriptor nor the files: a usage error naming what is missing.
+  r = RunApp("handpose-analyze", {"prepare-vr", "--out", (tmp / "vr3.h5").string()});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("--leap"), std::string::npos) << r.err;
+  // An image-recording descriptor is not a VR one (a configuration error, exit 2).
+  testing::WriteText(tmp / "img.toml", "format = \"handpose.grasp_recording\"\n");
+  r = RunApp("handpose-analyze", {"prepare-vr", (tmp / "img.toml").string(), "--out", (tmp / "vr4.h5").string()});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_FALSE(fs::exists(tmp / "vr4.h5"));
+  EXPECT_NE(r.err.find("handpose.vr_grasp_recording"), std::string::npos) << r.err;
+}
+
 }  // namespace
 }  // namespace handpose::gaze

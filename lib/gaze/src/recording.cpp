@@ -1,4 +1,5 @@
 #include "handpose/gaze/recording.hpp"
+#include "handpose/gaze/prepare.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -185,6 +186,54 @@ GraspRecordingDescriptor ReadGraspRecordingDescriptor(const fs::path& path_in) {
   }
   d.hand_masks = Resolve(base, file);
   return d;
+}
+
+VrRecordingInput ReadVrRecordingDescriptor(const fs::path& path_in) {
+  const fs::path path = fs::is_directory(path_in) ? path_in / kRecordingDescriptorName : path_in;
+  if (!fs::exists(path)) throw IoError(fmt::format("{}: no such recording descriptor", path.string()));
+  toml::table root;
+  try {
+    root = toml::parse(ReadFile(path), path.string());
+  } catch (const toml::parse_error& e) {
+    throw ConfigError(fmt::format("{}:{}:{}: invalid TOML: {}", path.string(), e.source().begin.line,
+                                  e.source().begin.column, e.description()));
+  }
+  CheckKeys(root,
+            {"format", "version", "experiment", "trial", "subject", "object", "classes", "notes", "frame_rate_hz",
+             "tracking_frame", "leap", "gaze3d", "objects", "annotations", "truth", "seed"},
+            path, "");
+  const std::string format = GetString(root, "format", path, "");
+  if (format != "handpose.vr_grasp_recording")
+    throw ConfigError(fmt::format("{}: format: expected 'handpose.vr_grasp_recording', got '{}'", path.string(), format));
+  const fs::path base = path.parent_path();
+  VrRecordingInput in;
+  in.trial = GetString(root, "trial", path, "", fs::absolute(path).parent_path().filename().string());
+  in.subject = GetString(root, "subject", path, "");
+  in.object = GetString(root, "object", path, "");
+  if (const toml::node* n = root.get("classes")) {
+    const toml::array* a = n->as_array();
+    if (!a) throw ConfigError(fmt::format("{}: 'classes' must be an array of grasp names", Where(path, n->source())));
+    for (const auto& e : *a) {
+      if (!e.is_string()) throw ConfigError(fmt::format("{}: 'classes' entries must be strings", Where(path, e.source())));
+      in.class_names.emplace_back(*e.as_string());
+    }
+  }
+  const auto need_file = [&](const std::string& key, std::set<std::string> allowed) {
+    std::string file;
+    if (const toml::table* t = Section(root, key, &file, path)) {
+      allowed.insert("file");
+      CheckKeys(*t, allowed, path, key);
+      file = GetString(*t, "file", path, key);
+    }
+    if (file.empty()) throw ConfigError(fmt::format("{}: '{}' (file) is required for a VR recording", path.string(), key));
+    const fs::path p = Resolve(base, file);
+    if (!fs::exists(p)) throw IoError(fmt::format("{}: {}.file: no such file {}", path.string(), key, p.string()));
+    return p;
+  };
+  in.leap = need_file("leap", {});
+  in.gaze3d = need_file("gaze3d", {"rate_hz"});
+  in.annotations = need_file("annotations", {});
+  return in;
 }
 
 std::vector<fs::path> FindGraspRecordings(const fs::path& dir) {

@@ -76,6 +76,13 @@ struct VrRecordingInput {
   std::vector<std::string> class_names;  // empty: thesis fig. 6.2
 };
 
+// A VR recording descriptor (recording.toml, format "handpose.vr_grasp_recording",
+// docs/grasp-recordings.md): trial, subject, object, classes, [leap] file, [gaze3d] file,
+// [annotations] file (paths relative to the descriptor). `path` is the file or its folder.
+// ConfigError / IoError naming the file and key on unknown keys, a wrong format or
+// missing files.
+VrRecordingInput ReadVrRecordingDescriptor(const std::filesystem::path& path);
+
 struct VrPrepareOptions {
   double fps = 30;          // row rate
   double max_gap_s = 0;     // nearest Leap frame / gaze sample accepted; <= 0: half a row interval
