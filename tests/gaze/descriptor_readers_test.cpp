@@ -172,6 +172,18 @@ TEST(RecordingDescriptor, GenericCsvThroughItsGazeDescriptor) {
     EXPECT_NE(std::string(e.what()).find("gaze.toml"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("x_colum"), std::string::npos) << e.what();
   }
+
+  // Pixels of a 640x480 tracker frame against a 320x240 video: refused, not silently rescaled.
+  std::string other = mapping;
+  other.replace(other.find("frame_width_px = 320\nframe_height_px = 240"), 41, "frame_width_px = 640\nframe_height_px = 480");
+  testing::WriteText(tmp / "gaze.toml", other);
+  try {
+    LoadGraspRecording(ReadGraspRecordingDescriptor(tmp / "recording.toml"));
+    FAIL() << "a mapping frame size that differs from the video's was accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("640x480"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("320x240"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

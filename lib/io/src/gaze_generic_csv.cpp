@@ -37,6 +37,15 @@ GazeRecording ReadGazeCsv(const fs::path& path, const GazeCsvMapping& m, const G
   rec.source = path;
   rec.clock.name = m.time_column;
   rec.clock.origin = fmt::format("column '{}' of {} (scaled by {} to s)", m.time_column, file, m.time_scale_to_s);
+  // Pixels are normalised by the frame the tracker recorded them in; when the recording's video
+  // says otherwise the two disagree about what a pixel is, and guessing would misplace the gaze.
+  if (m.position_in_pixels && options.frame_size && m.frame_size &&
+      (options.frame_size->width_px != m.frame_size->width_px || options.frame_size->height_px != m.frame_size->height_px)) {
+    throw ConfigError(fmt::format("{}: the column mapping's frame size {}x{} px differs from the video's {}x{} px; "
+                                  "convert the gaze to the video's pixels or give normalised positions",
+                                  file, m.frame_size->width_px, m.frame_size->height_px, options.frame_size->width_px,
+                                  options.frame_size->height_px));
+  }
   rec.frame_size = options.frame_size ? options.frame_size : m.frame_size;
   if (m.position_in_pixels && !rec.frame_size) {
     throw ConfigError(fmt::format("{}: pixel positions need a frame size (frame_width_px/frame_height_px)", file));
