@@ -107,18 +107,41 @@ std::map<std::size_t, std::string> ReadAnnotationObjectColumn(const fs::path& pa
   return out;
 }
 
-}  // namespace
-
-GraspRecordingDescriptor ReadGraspRecordingDescriptor(const fs::path& path_in) {
+// A descriptor file, or the recording.toml inside a folder; IoError when absent.
+fs::path DescriptorPath(const fs::path& path_in) {
   const fs::path path = fs::is_directory(path_in) ? path_in / kRecordingDescriptorName : path_in;
   if (!fs::exists(path)) throw IoError(fmt::format("{}: no such recording descriptor", path.string()));
-  toml::table root;
+  return path;
+}
+
+toml::table ParseDescriptor(const fs::path& path) {
   try {
-    root = toml::parse(ReadFile(path), path.string());
+    return toml::parse(ReadFile(path), path.string());
   } catch (const toml::parse_error& e) {
     throw ConfigError(fmt::format("{}:{}:{}: invalid TOML: {}", path.string(), e.source().begin.line,
                                   e.source().begin.column, e.description()));
   }
+}
+
+// The optional `classes` array (grasp names, id = index + 1); empty when absent.
+std::vector<std::string> ClassNames(const toml::table& root, const fs::path& path) {
+  std::vector<std::string> names;
+  if (const toml::node* n = root.get("classes")) {
+    const toml::array* a = n->as_array();
+    if (!a) throw ConfigError(fmt::format("{}: 'classes' must be an array of grasp names", Where(path, n->source())));
+    for (const auto& e : *a) {
+      if (!e.is_string()) throw ConfigError(fmt::format("{}: 'classes' entries must be strings", Where(path, e.source())));
+      names.emplace_back(*e.as_string());
+    }
+  }
+  return names;
+}
+
+}  // namespace
+
+GraspRecordingDescriptor ReadGraspRecordingDescriptor(const fs::path& path_in) {
+  const fs::path path = DescriptorPath(path_in);
+  const toml::table root = ParseDescriptor(path);
   CheckKeys(root,
             {"format", "version", "trial", "subject", "object", "classes", "camera_hfov_deg", "video", "gaze",
              "annotations", "boxes", "hand_masks", "truth", "experiment", "seed", "frame_width_px",
@@ -136,14 +159,7 @@ GraspRecordingDescriptor ReadGraspRecordingDescriptor(const fs::path& path_in) {
   if (auto v = GetNumber(root, "camera_hfov_deg", path, "")) d.camera_hfov_deg = *v;
   if (!(d.camera_hfov_deg > 0 && d.camera_hfov_deg < 180))
     throw ConfigError(fmt::format("{}: camera_hfov_deg: expected 0 < value < 180, got {}", path.string(), d.camera_hfov_deg));
-  if (const toml::node* n = root.get("classes")) {
-    const toml::array* a = n->as_array();
-    if (!a) throw ConfigError(fmt::format("{}: 'classes' must be an array of grasp names", Where(path, n->source())));
-    for (const auto& e : *a) {
-      if (!e.is_string()) throw ConfigError(fmt::format("{}: 'classes' entries must be strings", Where(path, e.source())));
-      d.class_names.emplace_back(*e.as_string());
-    }
-  }
+  d.class_names = ClassNames(root, path);
   if (d.class_names.empty()) d.class_names = io::ThesisGraspNames();
 
   std::string file;
@@ -189,15 +205,8 @@ GraspRecordingDescriptor ReadGraspRecordingDescriptor(const fs::path& path_in) {
 }
 
 VrRecordingInput ReadVrRecordingDescriptor(const fs::path& path_in) {
-  const fs::path path = fs::is_directory(path_in) ? path_in / kRecordingDescriptorName : path_in;
-  if (!fs::exists(path)) throw IoError(fmt::format("{}: no such recording descriptor", path.string()));
-  toml::table root;
-  try {
-    root = toml::parse(ReadFile(path), path.string());
-  } catch (const toml::parse_error& e) {
-    throw ConfigError(fmt::format("{}:{}:{}: invalid TOML: {}", path.string(), e.source().begin.line,
-                                  e.source().begin.column, e.description()));
-  }
+  const fs::path path = DescriptorPath(path_in);
+  const toml::table root = ParseDescriptor(path);
   CheckKeys(root,
             {"format", "version", "experiment", "trial", "subject", "object", "classes", "notes", "frame_rate_hz",
              "tracking_frame", "leap", "gaze3d", "objects", "annotations", "truth", "seed"},
@@ -210,14 +219,7 @@ VrRecordingInput ReadVrRecordingDescriptor(const fs::path& path_in) {
   in.trial = GetString(root, "trial", path, "", fs::absolute(path).parent_path().filename().string());
   in.subject = GetString(root, "subject", path, "");
   in.object = GetString(root, "object", path, "");
-  if (const toml::node* n = root.get("classes")) {
-    const toml::array* a = n->as_array();
-    if (!a) throw ConfigError(fmt::format("{}: 'classes' must be an array of grasp names", Where(path, n->source())));
-    for (const auto& e : *a) {
-      if (!e.is_string()) throw ConfigError(fmt::format("{}: 'classes' entries must be strings", Where(path, e.source())));
-      in.class_names.emplace_back(*e.as_string());
-    }
-  }
+  in.class_names = ClassNames(root, path);
   const auto need_file = [&](const std::string& key, std::set<std::string> allowed) {
     std::string file;
     if (const toml::table* t = Section(root, key, &file, path)) {
