@@ -37,6 +37,27 @@ TEST(Table, BestPerRowIgnoresTextAndHandlesLargerIsBetter) {
   EXPECT_TRUE(t.bold[0][3]);
 }
 
+TEST(Table, TiesAsPrintedAreAllBold) {
+  Table t;
+  t.header = {"", "hand", "gaze", "combined"};
+  t.AddRow({"Error", "0.500", "0.500", "0.700"});
+  t.AddRow({"Grasp error", "1.000", "1.000", "1.000"});
+  t.BoldBestPerRow(1);
+  EXPECT_TRUE(t.bold[0][1]);
+  EXPECT_TRUE(t.bold[0][2]);
+  EXPECT_FALSE(t.bold[0][3]);
+  EXPECT_TRUE(t.bold[1][1] && t.bold[1][2] && t.bold[1][3]);
+  Table c;
+  c.header = {"Method", "Mean"};
+  c.AddRow({"a", "2.0"});
+  c.AddRow({"b", "1.5"});
+  c.AddRow({"c", "1.5"});
+  c.BoldBestPerColumn(1);
+  EXPECT_FALSE(c.bold[0][1]);
+  EXPECT_TRUE(c.bold[1][1]);
+  EXPECT_TRUE(c.bold[2][1]);
+}
+
 TEST(Table, CsvQuotesAndLatexEscapes) {
   Table t = Sample();
   t.AddRow({"NN, k=1", "1", "\"q\""});

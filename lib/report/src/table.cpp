@@ -51,32 +51,45 @@ std::string LatexEscape(const std::string& s) {
 
 void Table::AddRow(std::vector<std::string> cells) { rows.push_back(std::move(cells)); }
 
+// Ties (equal as printed) are all bold: picking the first of equal cells would claim a winner
+// the table's own digits cannot show.
 void Table::BoldBestPerRow(int first_col, bool smaller_is_better) {
   bold.resize(rows.size());
   for (std::size_t r = 0; r < rows.size(); ++r) {
     bold[r].resize(rows[r].size(), false);
-    int best = -1;
+    bool found = false;
     double best_value = 0;
     for (std::size_t c = static_cast<std::size_t>(first_col); c < rows[r].size(); ++c) {
       double v;
       if (!ParseNumber(rows[r][c], &v)) continue;
-      if (best < 0 || (smaller_is_better ? v < best_value : v > best_value)) best = static_cast<int>(c), best_value = v;
+      if (!found || (smaller_is_better ? v < best_value : v > best_value)) best_value = v;
+      found = true;
     }
-    if (best >= 0) bold[r][static_cast<std::size_t>(best)] = true;
+    if (!found) continue;
+    for (std::size_t c = static_cast<std::size_t>(first_col); c < rows[r].size(); ++c) {
+      double v;
+      if (ParseNumber(rows[r][c], &v) && v == best_value) bold[r][c] = true;
+    }
   }
 }
 
 void Table::BoldBestPerColumn(int col, bool smaller_is_better) {
   bold.resize(rows.size());
-  int best = -1;
+  const auto c = static_cast<std::size_t>(col);
+  bool found = false;
   double best_value = 0;
   for (std::size_t r = 0; r < rows.size(); ++r) {
     bold[r].resize(rows[r].size(), false);
     double v;
-    if (static_cast<std::size_t>(col) >= rows[r].size() || !ParseNumber(rows[r][static_cast<std::size_t>(col)], &v)) continue;
-    if (best < 0 || (smaller_is_better ? v < best_value : v > best_value)) best = static_cast<int>(r), best_value = v;
+    if (c >= rows[r].size() || !ParseNumber(rows[r][c], &v)) continue;
+    if (!found || (smaller_is_better ? v < best_value : v > best_value)) best_value = v;
+    found = true;
   }
-  if (best >= 0) bold[static_cast<std::size_t>(best)][static_cast<std::size_t>(col)] = true;
+  if (!found) return;
+  for (std::size_t r = 0; r < rows.size(); ++r) {
+    double v;
+    if (c < rows[r].size() && ParseNumber(rows[r][c], &v) && v == best_value) bold[r][c] = true;
+  }
 }
 
 static bool IsBold(const Table& t, std::size_t r, std::size_t c) {

@@ -16,8 +16,9 @@ struct Table {
   std::vector<std::vector<bool>> bold;          // same shape as rows, or empty
 
   void AddRow(std::vector<std::string> cells);
-  // Marks the cell with the smallest (or largest) numeric value of each row in
-  // columns [first_col, end) as bold; non-numeric cells are ignored.
+  // Marks the cells with the smallest (or largest) numeric value of each row in
+  // columns [first_col, end) as bold (all of them when several tie as printed);
+  // non-numeric cells are ignored.
   void BoldBestPerRow(int first_col, bool smaller_is_better = true);
   void BoldBestPerColumn(int col, bool smaller_is_better = true);
 
