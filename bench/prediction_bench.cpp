@@ -3,6 +3,7 @@
 // rule and thread count in PyTorch; and one hand-image epoch with a warm feature cache vs one
 // that runs the frozen backbone. Times are the epoch loop only (manual time), both sides.
 //   bench_prediction --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+//                    --benchmark_enable_random_interleaving=true  (load drifts: interleave)
 // HANDPOSE_BENCH_THREADS sets the intra-op threads of both sides (default 1).
 #include <benchmark/benchmark.h>
 
@@ -100,11 +101,15 @@ void BM_GazeTrainEpoch_Handpose(benchmark::State& state) {
 BENCHMARK(BM_GazeTrainEpoch_Handpose)->UseManualTime()->Unit(benchmark::kMillisecond)->Iterations(3);
 
 // The same network in PyTorch: LSTM(3, 64) from explicit zero states on windows of the last
-// 50 rows of the trial (shorter at the trial start, packed), 64-32-6 head, weighted CE with
-// Keras semantics, SGD Nesterov 0.9 with time decay; one epoch per call, loop time only.
+// 50 rows of the trial (shorter at the trial start), 64-32-6 head, weighted CE with Keras
+// semantics, SGD Nesterov 0.9 with time decay; one epoch per call, loop time only. Two ways to
+// take each row's last state: "packed" (pack_padded_sequence, the idiomatic PyTorch way) and
+// "gather" (unpacked LSTM, output at each row's last valid step: what handpose does, see
+// GraspNetImpl::SequenceVector). Same function, same work per step; packed is O(T^2) in
+// backward on CPU (libtorch 1.13).
 const char* kPyTorchGaze = R"PY(
 import sys, time, h5py, numpy as np, torch
-path, threads, epochs = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
+path, threads, epochs, mode = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
 torch.set_num_threads(threads)
 torch.manual_seed(1)
 f = h5py.File(path, 'r')
@@ -130,6 +135,9 @@ class Net(torch.nn.Module):
     def forward(self, seq, lengths):
         b = seq.shape[0]
         h0 = torch.zeros(1, b, 64); c0 = torch.zeros(1, b, 64)
+        if mode == 'gather':  # what handpose does: unpacked, each row's output at its last step
+            out, _ = self.lstm(seq, (h0, c0))
+            return self.head(out.gather(1, (lengths - 1).view(b, 1, 1).expand(b, 1, 64)).squeeze(1))
         if bool((lengths == seq.shape[1]).all()):
             _, (h, _) = self.lstm(seq, (h0, c0))
         else:
@@ -161,14 +169,14 @@ for e in range(epochs):
 print(' '.join('%.6f' % t for t in times))
 )PY";
 
-void BM_GazeTrainEpoch_PyTorch(benchmark::State& state) {
+void BM_GazeTrainEpoch_PyTorch(benchmark::State& state, const char* mode) {
   const auto data = WorkDir() / "gaze.h5";
   if (!fs::exists(data)) io::WriteGraspSamples(data, Gaze());
   const auto script = WorkDir() / "gaze_pytorch.py";
   std::ofstream(script) << kPyTorchGaze;
   const int iters = static_cast<int>(state.max_iterations);
   const std::string cmd = "/usr/bin/python3 " + script.string() + " " + data.string() + " " +
-                          std::to_string(Threads()) + " " + std::to_string(iters);
+                          std::to_string(Threads()) + " " + std::to_string(iters) + " " + mode;
   FILE* p = popen(cmd.c_str(), "r");
   std::vector<double> times;
   double t = 0;
@@ -187,7 +195,14 @@ void BM_GazeTrainEpoch_PyTorch(benchmark::State& state) {
   state.counters["samples_per_s"] = benchmark::Counter(samples, benchmark::Counter::kIsRate);
   state.counters["threads"] = Threads();
 }
-BENCHMARK(BM_GazeTrainEpoch_PyTorch)->UseManualTime()->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK_CAPTURE(BM_GazeTrainEpoch_PyTorch, packed, "packed")
+    ->UseManualTime()
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(3);
+BENCHMARK_CAPTURE(BM_GazeTrainEpoch_PyTorch, gather, "gather")
+    ->UseManualTime()
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(3);
 
 // Hand image network on a frozen TorchScript backbone (a VGG-like 3-block conv stack at 64 px,
 // scripted by Debian's Python): one epoch with every feature cached vs one that recomputes

@@ -65,16 +65,15 @@ torch::Tensor GraspNetImpl::ImageVector(const torch::Tensor& image_input) {
 }
 
 torch::Tensor GraspNetImpl::SequenceVector(const torch::Tensor& seq, const torch::Tensor& lengths) {
+  // The padded batch runs unpacked and each row's last-layer output at its own last valid step
+  // is taken: the state after step len-1 depends on steps < len only, so this is the packed
+  // h_n. Packing is avoided on purpose: libtorch's CPU packed LSTM narrows its precomputed input
+  // gates once per step, and every NarrowBackward zero-fills a buffer of the whole packed
+  // sequence, so backward costs O(T^2) memory traffic (70 % of an epoch at L = 50, measured).
   const auto batch = seq.size(0);
-  const bool full = (lengths == seq.size(1)).all().item<bool>();
-  torch::Tensor h_n;
-  if (full) {
-    h_n = std::get<0>(std::get<1>(lstm->forward(seq, ZeroState(batch))));
-  } else {
-    const auto packed = torch::nn::utils::rnn::pack_padded_sequence(seq, lengths, true, false);
-    h_n = std::get<0>(std::get<1>(lstm->forward_with_packed_input(packed, ZeroState(batch))));
-  }
-  return h_n.select(0, config.lstm_layers - 1);  // (layers, B, H) even with batch_first
+  const auto out = std::get<0>(lstm->forward(seq, ZeroState(batch)));  // B×T×H, batch_first
+  const auto last = (lengths - 1).view({batch, 1, 1}).expand({batch, 1, out.size(2)});
+  return out.gather(1, last).squeeze(1);
 }
 
 torch::Tensor GraspNetImpl::SequenceOutputs(const torch::Tensor& seq) {
