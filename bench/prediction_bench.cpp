@@ -7,7 +7,9 @@
 // HANDPOSE_BENCH_THREADS sets the intra-op threads of both sides (default 1).
 #include <benchmark/benchmark.h>
 
+#include <chrono>
 #include <cmath>
+#include <ctime>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -15,6 +17,10 @@
 #include <random>
 #include <string>
 
+#include <nlohmann/json.hpp>
+
+#include "handpose/core/atomic_file.hpp"
+#include "handpose/core/error.hpp"
 #include "handpose/core/rng.hpp"
 #include "handpose/io/grasp_samples.hpp"
 #include "handpose/prediction/train.hpp"
@@ -260,6 +266,99 @@ void BM_HandEpoch_CachedFeatures(benchmark::State& state) { HandEpoch(state, tru
 void BM_HandEpoch_BackbonePass(benchmark::State& state) { HandEpoch(state, false); }
 BENCHMARK(BM_HandEpoch_CachedFeatures)->Unit(benchmark::kMillisecond)->Iterations(3);
 BENCHMARK(BM_HandEpoch_BackbonePass)->Unit(benchmark::kMillisecond)->Iterations(3);
+
+// Thesis-scale fold, only with HANDPOSE_BENCH_SAMPLES = a prepared sample file (e.g. the
+// simulated bottles recording at scale 1, 64 px): leave-one-object-out fold 1 (validation =
+// trials whose first frame shows object 0), thesis defaults of each network. Measures
+// HANDPOSE_BENCH_BATCHES (default 60) training batches and, in a second run on a few training
+// trials that cover every class, one validation pass over the whole validation split plus the
+// checkpoints, and extrapolates: epoch = batches_per_epoch x s/batch + validation +
+// checkpoints; fold = setup + 40 epochs. Counters: wall seconds and the process's CPU share.
+double CpuSeconds() { return static_cast<double>(std::clock()) / CLOCKS_PER_SEC; }
+
+void ThesisFold(benchmark::State& state, pred::NetworkKind kind) {
+  const char* path = std::getenv("HANDPOSE_BENCH_SAMPLES");
+  if (path == nullptr) {
+    state.SkipWithError("set HANDPOSE_BENCH_SAMPLES to a sample file");
+    for (auto _ : state) {}
+    return;
+  }
+  static const io::GraspSamples all = io::ReadGraspSamples(path);
+  const auto spans = io::TrialSpans(all);
+  std::vector<bool> is_val(all.trial_names.size(), false);
+  for (const auto& span : spans)
+    is_val[static_cast<std::size_t>(span.trial)] = all.object[static_cast<std::size_t>(span.begin)] == 0;
+  std::vector<bool> is_train(is_val.size());
+  for (std::size_t t = 0; t < is_val.size(); ++t) is_train[t] = !is_val[t];
+  const auto train = io::SelectTrials(all, is_train);
+  const auto val = io::SelectTrials(all, is_val);
+  // Few training trials with every class (the training run refuses a missing class).
+  std::vector<bool> few(is_val.size(), false), seen(static_cast<std::size_t>(all.num_classes()), false);
+  for (const auto& span : spans) {
+    if (is_val[static_cast<std::size_t>(span.trial)]) continue;
+    bool adds = false;
+    for (auto i = span.begin; i < span.end; ++i) adds = adds || !seen[static_cast<std::size_t>(all.label[static_cast<std::size_t>(i)])];
+    if (!adds) continue;
+    few[static_cast<std::size_t>(span.trial)] = true;
+    for (auto i = span.begin; i < span.end; ++i) seen[static_cast<std::size_t>(all.label[static_cast<std::size_t>(i)])] = true;
+  }
+  const auto few_train = io::SelectTrials(all, few);
+  const char* nb = std::getenv("HANDPOSE_BENCH_BATCHES");
+  const int batches = nb ? std::max(1, std::atoi(nb)) : 60;
+
+  pred::TrainOptions o;
+  o.config = pred::DefaultConfig(kind);
+  o.threads = Threads();
+  o.show_progress = false;
+  o.seed = 1;
+  const int epochs = o.config.epochs;
+  for (auto _ : state) {
+    // Run A: `batches` training batches of the real fold (interrupted as by Ctrl-C).
+    o.out_dir = WorkDir() / ("fold_" + pred::NetworkName(kind));
+    fs::remove_all(o.out_dir);
+    o.interrupt_after_batches = batches;
+    const double cpu_a = CpuSeconds();
+    const auto wall_a = std::chrono::steady_clock::now();
+    try {
+      pred::TrainNetwork(o, train, &val);
+    } catch (const handpose::Interrupted&) {
+    }
+    const double run_a_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_a).count();
+    const double run_a_cpu = CpuSeconds() - cpu_a;
+    const auto st = nlohmann::json::parse(handpose::ReadFile(o.out_dir / "train_state.json"));
+    const double loop_s = st.at("partial").at("seconds").get<double>();
+    // Run B: one epoch on the few trials, validated on the whole validation split.
+    o.out_dir = WorkDir() / ("fold_end_" + pred::NetworkName(kind));
+    fs::remove_all(o.out_dir);
+    o.interrupt_after_batches = -1;
+    o.config.epochs = 1;
+    const auto r = pred::TrainNetwork(o, few_train, &val);
+    o.config.epochs = epochs;
+    const auto& m = r.history.at(0);
+    const double per_batch = loop_s / batches;
+    const double batches_per_epoch = std::ceil(static_cast<double>(train.size()) / o.config.batch_size);
+    const double epoch_s = batches_per_epoch * per_batch + m.validation_seconds + m.checkpoint_seconds;
+    const double setup_s = run_a_s - loop_s;
+    state.SetIterationTime(run_a_s);
+    state.counters["train_frames"] = static_cast<double>(train.size());
+    state.counters["val_frames"] = static_cast<double>(val.size());
+    state.counters["s_per_batch"] = per_batch;
+    state.counters["samples_per_s"] = o.config.batch_size / per_batch;
+    state.counters["validation_s"] = m.validation_seconds;
+    state.counters["checkpoint_s"] = m.checkpoint_seconds;
+    state.counters["setup_s"] = setup_s;
+    state.counters["epoch_s_extrapolated"] = epoch_s;
+    state.counters["fold_40_epochs_h_extrapolated"] = (setup_s + epochs * epoch_s) / 3600;
+    state.counters["cpu_share"] = run_a_cpu / run_a_s / o.threads;  // < 1: the cores were shared
+    state.counters["threads"] = o.threads;
+  }
+}
+void BM_ThesisFold_Hand(benchmark::State& state) { ThesisFold(state, pred::NetworkKind::kHand); }
+void BM_ThesisFold_Gaze(benchmark::State& state) { ThesisFold(state, pred::NetworkKind::kGaze); }
+void BM_ThesisFold_Combined(benchmark::State& state) { ThesisFold(state, pred::NetworkKind::kCombined); }
+BENCHMARK(BM_ThesisFold_Hand)->UseManualTime()->Unit(benchmark::kSecond)->Iterations(1);
+BENCHMARK(BM_ThesisFold_Gaze)->UseManualTime()->Unit(benchmark::kSecond)->Iterations(1);
+BENCHMARK(BM_ThesisFold_Combined)->UseManualTime()->Unit(benchmark::kSecond)->Iterations(1);
 
 }  // namespace
 

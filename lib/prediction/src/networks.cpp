@@ -59,9 +59,10 @@ std::tuple<torch::Tensor, torch::Tensor> GraspNetImpl::ZeroState(std::int64_t ba
 
 torch::Tensor GraspNetImpl::ImageVector(const torch::Tensor& image_input) {
   if (!dims.scratch_backbone) return image_input;
-  return torch::cat({backbone->forward(image_input.select(1, 0)),
-                     backbone->forward(image_input.select(1, 1))},
-                    1);
+  // Frame and crop of every row through the shared backbone as one 2B batch (fewer, larger
+  // convolutions than two B batches); rows of B×2F are [frame features ‖ crop features].
+  const auto batch = image_input.size(0);
+  return backbone->forward(image_input.flatten(0, 1)).view({batch, -1});
 }
 
 torch::Tensor GraspNetImpl::SequenceVector(const torch::Tensor& seq, const torch::Tensor& lengths) {

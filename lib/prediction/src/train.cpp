@@ -96,11 +96,12 @@ nlohmann::json ToJson(const EpochMetrics& m) {
   auto num = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
   return {{"epoch", m.epoch}, {"train_loss", num(m.train_loss)}, {"train_accuracy", num(m.train_accuracy)},
           {"val_loss", num(m.val_loss)}, {"val_error", num(m.val_error)}, {"val_grasp_error", num(m.val_grasp_error)},
-          {"learning_rate", num(m.learning_rate)}, {"samples_per_s", num(m.samples_per_s)}, {"seconds", num(m.seconds)}};
+          {"learning_rate", num(m.learning_rate)}, {"samples_per_s", num(m.samples_per_s)}, {"seconds", num(m.seconds)},
+          {"validation_seconds", num(m.validation_seconds)}, {"checkpoint_seconds", num(m.checkpoint_seconds)}};
 }
 
 EpochMetrics MetricsFromJson(const nlohmann::json& j) {
-  auto num = [&](const char* k) { return j.at(k).is_null() ? kNaN : j.at(k).get<double>(); };
+  auto num = [&](const char* k) { return !j.contains(k) || j.at(k).is_null() ? kNaN : j.at(k).get<double>(); };
   EpochMetrics m;
   m.epoch = j.at("epoch").get<int>();
   m.train_loss = num("train_loss");
@@ -115,12 +116,14 @@ EpochMetrics MetricsFromJson(const nlohmann::json& j) {
 }
 
 std::string CsvLog(const std::vector<EpochMetrics>& history) {
-  std::string out = "epoch,train_loss,train_accuracy,val_loss,val_error,val_grasp_error,learning_rate,samples_per_s,seconds\n";
+  std::string out =
+      "epoch,train_loss,train_accuracy,val_loss,val_error,val_grasp_error,learning_rate,samples_per_s,seconds,"
+      "validation_seconds,checkpoint_seconds\n";
   auto num = [](double v) { return std::isfinite(v) ? fmt::format("{:.9g}", v) : std::string(); };
   for (const auto& m : history)
-    out += fmt::format("{},{},{},{},{},{},{},{},{}\n", m.epoch, num(m.train_loss), num(m.train_accuracy),
+    out += fmt::format("{},{},{},{},{},{},{},{},{},{},{}\n", m.epoch, num(m.train_loss), num(m.train_accuracy),
                        num(m.val_loss), num(m.val_error), num(m.val_grasp_error), num(m.learning_rate),
-                       num(m.samples_per_s), num(m.seconds));
+                       num(m.samples_per_s), num(m.seconds), num(m.validation_seconds), num(m.checkpoint_seconds));
   return out;
 }
 
@@ -387,13 +390,17 @@ TrainResult TrainNetwork(const TrainOptions& o, const io::GraspSamples& train, c
   hooks.on_epoch = [&](const EpochMetrics& m_in, std::int64_t step_now) {
     step = step_now;
     EpochMetrics m = m_in;
+    using Clock = std::chrono::steady_clock;
+    const auto since = [](Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); };
     if (val_in) {
+      const auto t0 = Clock::now();
       const auto v = Validate(net, *val_in, c, *val, weights);
       m.val_loss = v.loss;
       m.val_error = v.rates.error;
       m.val_grasp_error = v.rates.grasp_error;
+      m.validation_seconds = since(t0);
     }
-    result.history.push_back(m);
+    const auto t_save = Clock::now();
     const double score = val_in ? m.val_loss : m.train_loss;
     if (score < best_loss) {
       best_loss = score;
@@ -403,15 +410,19 @@ TrainResult TrainNetwork(const TrainOptions& o, const io::GraspSamples& train, c
     internal::SaveAtomic(o.out_dir / "last.pt", [&](const std::string& p) { torch::save(net, p); });
     const auto files = fmt::format("resume-e{}", m.epoch);
     save_resume(files);
+    m.checkpoint_seconds = since(t_save);
+    result.history.push_back(m);
     write_meta();
     write_state(files, nullptr, m.epoch);
-    const double eta = m.seconds * (c.epochs - m.epoch);
+    const double eta = (m.seconds + (val_in ? m.validation_seconds : 0.0) + m.checkpoint_seconds) * (c.epochs - m.epoch);
     LogInfo("epoch {}/{}: loss {:.4f} acc {:.3f}{} | {:.0f} samples/s, ETA {:.0f} s", m.epoch, c.epochs, m.train_loss,
             m.train_accuracy,
             val_in ? fmt::format(" | val loss {:.4f} error {:.3f} grasp error {:.3f}", m.val_loss, m.val_error,
                                  m.val_grasp_error)
                    : std::string(),
             m.samples_per_s, eta);
+    LogDebug("epoch {}: batches {:.2f} s, validation {:.2f} s, checkpoints {:.2f} s", m.epoch, m.seconds,
+             val_in ? m.validation_seconds : 0.0, m.checkpoint_seconds);
   };
   hooks.on_interrupt = [&](const EpochState& s, std::int64_t step_now) {
     step = step_now;

@@ -40,7 +40,9 @@ struct EpochMetrics {
   double train_loss = kNaN, train_accuracy = kNaN;
   double val_loss = kNaN, val_error = kNaN, val_grasp_error = kNaN;  // NaN without validation
   double learning_rate = kNaN;  // after the epoch's last step
-  double samples_per_s = kNaN, seconds = kNaN;
+  double samples_per_s = kNaN, seconds = kNaN;  // the epoch's batches only
+  double validation_seconds = kNaN;  // validation pass after the epoch (NaN without validation)
+  double checkpoint_seconds = kNaN;  // writing the best, last and resume archives
 };
 
 struct FeatureCacheStats {
