@@ -161,6 +161,25 @@ TEST(Streaming, EqualsWindowedWhenTheWindowCoversTheTrial) {
   EXPECT_LT((streamed - Predict(model, data)).cwiseAbs().maxCoeff(), 1e-5f);
 }
 
+// Mixed window lengths in one batch run right-padded and unpacked; a one-row batch has no
+// padding, so it is the plain LSTM over that frame's window. Taking the output at the batch's
+// last step instead of each row's own would put padding into short windows: differences ~0.1.
+TEST(Windowed, PaddedBatchesEqualOneRowBatches) {
+  testing::TempDir tmp;
+  const auto data = testing::ToyGrasps(ToyFor(NetworkKind::kGaze));
+  auto c = TinyConfig(NetworkKind::kGaze);
+  c.epochs = 2;
+  c.sequence_length = 6;  // trials are longer: windows of 1..6 rows
+  TrainNetwork(Options(c, tmp / "m"), data, nullptr);
+  const auto model = LoadTrainedModel(tmp / "m", "last");
+  PredictOptions one_row;
+  one_row.batch_size = 1;
+  const auto batched = Predict(model, data);
+  const auto single = Predict(model, data, one_row);
+  EXPECT_LT((batched - single).cwiseAbs().maxCoeff(), 1e-5f);
+  EXPECT_GT(single.cwiseAbs().minCoeff(), 0.0f);  // likelihoods, not an empty or zero result
+}
+
 TEST(Streaming, ReportsTheDifferenceForShortWindows) {
   testing::TempDir tmp;
   const auto data = testing::ToyGrasps(ToyFor(NetworkKind::kGaze));
