@@ -135,7 +135,10 @@ struct Validation {
 Validation Validate(GraspNet& net, const Inputs& in, const NetworkConfig& c, const io::GraspSamples& samples,
                     const torch::Tensor& weights) {
   Validation v;
-  const auto logits = internal::ForwardAll(net, in, c, 256);
+  // Image networks: training-sized batches. 256 frames put ~130 MB activations per conv
+  // layer in fresh mmap'ed pages on every batch (glibc maps blocks > 32 MB), and the page
+  // faults took about a third of the validation pass (perf, 64 px small CNN).
+  const auto logits = internal::ForwardAll(net, in, c, UsesImages(c.kind) ? c.batch_size : 256);
   torch::NoGradGuard no_grad;
   v.loss = WeightedLoss(logits, in.labels, weights).item<double>();
   const auto probs = torch::softmax(logits, 1).contiguous();
