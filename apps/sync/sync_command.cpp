@@ -21,6 +21,12 @@ struct Options {
   bool fixed_threshold = false;
   bool no_event_refinement = false;
   double event_threshold_mm = 0.0;
+  bool no_trajectory_refinement = false;
+  bool trajectory_posed_tips = false;
+  bool trajectory_common_offset = false;
+  double trajectory_speed_cm_s = 1.0;
+  int trajectory_velocity_reach = 8;
+  bool no_segment_offsets = false;
 };
 
 void Run(const Options& o, cli::RunContext& ctx) {
@@ -34,6 +40,12 @@ void Run(const Options& o, cli::RunContext& ctx) {
   so.match_contact_time = !o.fixed_threshold;
   so.refine_events = !o.no_event_refinement;
   so.event_threshold_mm = o.event_threshold_mm;
+  so.refine_trajectories = !o.no_trajectory_refinement;
+  so.trajectory_tip_markers = !o.trajectory_posed_tips;
+  so.trajectory.per_finger_offsets = !o.trajectory_common_offset;
+  so.trajectory.moving_speed_cm_s = o.trajectory_speed_cm_s;
+  so.trajectory.velocity_reach_frames = o.trajectory_velocity_reach;
+  so.trajectory.segment_offsets = !o.no_segment_offsets;
   so.marker_map = o.marker_map;
   so.seed = ctx.common().seed;
   const sync::SyncResult r = sync::SynchronizeSession(d, so);
@@ -50,18 +62,38 @@ void Run(const Options& o, cli::RunContext& ctx) {
                 d.name.c_str(), r.events.matched_begins, r.events.matched_ends, r.event_threshold_mm, r.events.offset_s,
                 r.events.offset_se_s, r.events.line_drift_ppm, r.events.drift_se_ppm, r.events.drift_fitted ? "" : " (not applied)",
                 r.events.robust_sigma_ms, (r.events.begin_intercept_s - r.events.end_intercept_s) * 1e3);
-  std::printf("%s: %zu frames written (%d outside the mocap, %d next to invalid mocap frames), label agreement %.4f, "
-              "tablet %s\n",
-              d.name.c_str(), r.time_s.size(), r.frames_outside, r.frames_dropped_invalid, r.labels.agreement,
-              r.tablet_source.c_str());
+  if (r.trajectory.ok)
+    std::printf("%s: from the paths of %d moving of %d touch samples (%d clusters): offset %+.5f +- %.5f s, drift %+.2f "
+                "+- %.2f ppm, residual sigma %.2f mm\n",
+                d.name.c_str(), r.trajectory.moving_samples, r.trajectory.used_samples, r.trajectory.clusters,
+                r.trajectory.offset_s, r.trajectory.offset_se_s, r.trajectory.drift_ppm, r.trajectory.drift_se_ppm,
+                r.trajectory.robust_sigma_mm);
+  else if (so.refine_trajectories)
+    std::printf("%s: no trajectory refinement (%s)\n", d.name.c_str(), r.trajectory.reason.c_str());
+  std::printf("%s: final clock from the %s fit\n", d.name.c_str(), r.clock_source.c_str());
+  std::printf("%s: %zu frames written (%d outside the mocap, %d next to invalid mocap frames, %d outside the trials), "
+              "%zu trials (%s), label agreement %.4f, tablet %s\n",
+              d.name.c_str(), r.time_s.size(), r.frames_outside, r.frames_dropped_invalid, r.frames_outside_trials,
+              r.trials.names.size(), r.trials.source.c_str(), r.labels.agreement, r.tablet_source.c_str());
   auto& s = ctx.summary();
   s["session"] = d.name;
   s["offset_s"] = r.clock.offset_s;
   s["drift_ppm"] = r.clock.drift_ppm;
   s["drift_line_ppm"] = r.clock.line_drift_ppm;
   s["drift_se_ppm"] = r.clock.drift_se_ppm;
-  if (r.events.ok) s["offset_se_s"] = r.events.offset_se_s;
+  // The final clock's standard error (trajectory fit when it stands, else the event fit).
+  if (r.trajectory.ok) s["offset_se_s"] = r.trajectory.offset_se_s;
+  else if (r.events.ok) s["offset_se_s"] = r.events.offset_se_s;
   s["event_refinement"] = r.events.ok;
+  s["clock_source"] = r.clock_source;
+  s["trajectory_refinement"] = r.trajectory.ok;
+  if (r.trajectory.ok) {
+    s["trajectory_offset_se_s"] = r.trajectory.offset_se_s;
+    s["trajectory_moving_samples"] = r.trajectory.moving_samples;
+  }
+  s["trials"] = r.trials.names.size();
+  s["trial_source"] = r.trials.source;
+  s["frames_outside_trials"] = r.frames_outside_trials;
   s["events_matched"] = r.events.matched_begins + r.events.matched_ends;
   s["mismatch_min"] = r.clock.mismatch_min;
   s["margin"] = r.clock.global.margin;
@@ -113,6 +145,20 @@ cli::CommandSpec SyncCommand() {
         ->capture_default_str();
     app.add_flag("--no-event-refinement", options->no_event_refinement,
                  "Keep the contact-count clock (no fit to individual touch-downs and lift-offs)");
+    app.add_flag("--no-trajectory-refinement", options->no_trajectory_refinement,
+                 "Keep the event (or count) clock: no fit of the touch paths to the fingertip paths");
+    app.add_flag("--trajectory-posed-tips", options->trajectory_posed_tips,
+                 "Trajectory fit on the posed fingertips even where the recording has fingertip markers");
+    app.add_flag("--trajectory-common-offset", options->trajectory_common_offset,
+                 "One touch-to-fingertip translation for all fingers in the trajectory fit (default: one per finger)");
+    app.add_option("--trajectory-speed-cm-s", options->trajectory_speed_cm_s,
+                   "Fingertip speed above which a touch sample counts as moving")
+        ->capture_default_str();
+    app.add_option("--trajectory-velocity-reach", options->trajectory_velocity_reach,
+                   "Frames k of the trajectory fit's velocity chord (p[i+1+k] - p[i-k]), k >= 2")
+        ->capture_default_str();
+    app.add_flag("--trajectory-no-segment-offsets", options->no_segment_offsets,
+                 "No per-finger offset in the distal segment's frame in the trajectory fit");
     app.add_flag("--fixed-threshold", options->fixed_threshold,
                  "Search the offset with contact_height_mm only (no contact-time matching)");
   };

@@ -36,6 +36,10 @@ TEST(SyncCli, SynchronizesASessionAndReportsTheOffset) {
   EXPECT_GT(j["offset_se_s"].get<double>(), 0.0);
   EXPECT_LT(j["offset_se_s"].get<double>(), 0.01);
   EXPECT_GT(j["events_matched"].get<int>(), 16);
+  EXPECT_EQ(j["clock_source"].get<std::string>(), "trajectory");
+  EXPECT_NE(r.out.find("from the paths of"), std::string::npos) << r.out;
+  EXPECT_EQ(j["trial_source"].get<std::string>(), "contact_gaps");
+  EXPECT_GT(j["trials"].get<int>(), 1);
   io::H5Reader h5(out, "handpose.session", 1);
   const Provenance p = h5.ReadProvenance();
   EXPECT_EQ(p.tool, "handpose-sync");

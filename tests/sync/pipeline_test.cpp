@@ -43,10 +43,13 @@ Scores Score(const SyncResult& r, const test::SimTruth& truth) {
   return s;
 }
 
+// The final clock's own standard error: the trajectory fit's when it stands, else the
+// event fit's.
+double FinalSe(const SyncResult& r) { return r.trajectory.ok ? r.trajectory.offset_se_s : r.events.offset_se_s; }
+
 // Many seeds, offsets of both signs up to 12 s, no drift. Measured (180 s sessions,
-// ~130 tap episodes each, event clock fit): |offset error| mean 0.86 ms, max 1.41 ms; the
-// statistical floor is the 60 Hz touch sampling (sigma 4.8 ms per contact edge) over
-// ~260 edges, widened by the drift line's extrapolation to t_touch = 0.
+// ~130 tap-and-slide episodes each): |offset error| with the trajectory clock mean 0.53 ms,
+// max 1.12 ms, 5 of 6 within 1 ms (the event clock alone: mean 0.86, max 1.41 ms).
 TEST(SyncPipeline, OffsetAndLabelsOverSeeds) {
   const double offsets[] = {-11.875, -4.321, -0.75, 0.4, 3.3337, 9.02};
   double sum_abs = 0, worst = 0;
@@ -62,15 +65,16 @@ TEST(SyncPipeline, OffsetAndLabelsOverSeeds) {
     const test::SimTruth truth = test::SimulateSession(o, dir.path());
     const SyncResult r = SynchronizeSession(ReadSessionDescriptor(dir.path()), SyncOptions{});
     const Scores s = Score(r, truth);
-    std::printf("seed %d offset %+.4f: err %+.3f ms (se %.2f, argmin %+.1f ms), drift %.2f (line %.2f +- %.2f), labels %.5f of %d\n",
-                static_cast<int>(o.seed), o.offset_s, s.offset_err_ms, r.events.offset_se_s * 1e3,
+    std::printf("seed %d offset %+.4f: err %+.3f ms (%s se %.2f, argmin %+.1f ms), drift %.2f (line %.2f +- %.2f), labels %.5f of %d\n",
+                static_cast<int>(o.seed), o.offset_s, s.offset_err_ms, r.clock_source.c_str(), FinalSe(r) * 1e3,
                 (r.clock.global.argmin_offset_s - truth.offset_s) * 1000,
                 r.clock.drift_ppm, r.clock.line_drift_ppm, r.clock.drift_se_ppm, s.label_acc, s.samples);
     EXPECT_GE(s.label_acc, 0.99) << "seed " << o.seed;
-    // Within 3 of the fit's own standard errors, and never beyond 2 ms.
+    // Within 3 of the final fit's own standard errors, and never beyond 1.5 ms.
     EXPECT_TRUE(r.events.ok);
-    EXPECT_LE(std::abs(s.offset_err_ms), 3.0 * r.events.offset_se_s * 1e3 + 0.3) << "seed " << o.seed;
-    EXPECT_LE(std::abs(s.offset_err_ms), 2.0) << "seed " << o.seed;
+    EXPECT_EQ(r.clock_source, "trajectory") << r.trajectory.reason;
+    EXPECT_LE(std::abs(s.offset_err_ms), 3.0 * FinalSe(r) * 1e3 + 0.3) << "seed " << o.seed;
+    EXPECT_LE(std::abs(s.offset_err_ms), 1.5) << "seed " << o.seed;
     EXPECT_LT(std::abs(r.clock.global.argmin_offset_s - truth.offset_s), 0.05) << "the 1 ms search's own minimum";
     sum_abs += std::abs(s.offset_err_ms);
     worst = std::max(worst, std::abs(s.offset_err_ms));
@@ -79,7 +83,8 @@ TEST(SyncPipeline, OffsetAndLabelsOverSeeds) {
     EXPECT_NEAR(r.similarity_scale, 1.0, 0.01);
   }
   std::printf("offset |error|: mean %.3f ms, max %.3f ms, %d of 6 within 1 ms\n", sum_abs / 6, worst, within_1ms);
-  EXPECT_LE(sum_abs / 6, 1.0);
+  EXPECT_LE(sum_abs / 6, 0.8);
+  EXPECT_GE(within_1ms, 4);
 }
 
 // Drift of tens of ppm on 5-minute sessions. Its standard error from the window line is
@@ -157,7 +162,17 @@ TEST(SyncPipeline, TabletPoseAndPosesMatchTruth) {
   EXPECT_NEAR(h5.ReadScalar("sync/events/offset_se_s", "s"), r.events.offset_se_s, 1e-12);
   EXPECT_GT(r.events.offset_se_s, 0.0);
   EXPECT_NEAR((h5.ReadScalar("sync/events/begin_intercept_s", "s") + h5.ReadScalar("sync/events/end_intercept_s", "s")) / 2,
-              r.clock.offset_s, 1e-9);
+              r.events.offset_s, 1e-9);
+  // The trajectory fit refined the event clock and says so.
+  ASSERT_TRUE(r.trajectory.ok) << r.trajectory.reason;
+  EXPECT_EQ(h5.ReadAttrString("sync", "clock_source"), "trajectory");
+  EXPECT_NEAR(h5.ReadScalar("sync/trajectory/offset_se_s", "s"), r.trajectory.offset_se_s, 1e-12);
+  EXPECT_LT(std::abs(r.clock.offset_s - r.events.offset_s), 0.02);
+  // No trial table: one trial per pause-separated tap episode, ids non-decreasing from 0.
+  const auto trial = h5.ReadVector<int>("trial");
+  EXPECT_EQ(trial.front(), 0);
+  EXPECT_EQ(static_cast<std::size_t>(trial.back() + 1), h5.ReadStrings("sync/trials/names").size());
+  EXPECT_GT(trial.back(), 10);
   EXPECT_GT(h5.ReadScalar("sync/margin", "1"), 0.1);
   EXPECT_EQ(h5.ReadStrings("dof_names").size(), 48u);
 }

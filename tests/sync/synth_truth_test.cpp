@@ -2,10 +2,14 @@
 // (DIR/truth/<session>.h5, read only here): clock offset at t_touch = 0, drift, and the
 // finger of every touch sample. Sessions at the README main job's scale (0.25), offsets
 // of several seconds of both signs (forced with --offset), the simulator's random drift
-// (10-80 ppm, either sign). Measured figures: docs/sync.md §4.
+// (10-80 ppm, either sign). Trials: the simulator's episode count, and a descriptor trial
+// table honoured. Measured figures: docs/sync.md ("Accuracy").
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
+
+#include <fmt/format.h>
 
 #include "handpose/io/h5_file.hpp"
 #include "handpose/synth/estimation.hpp"
@@ -15,6 +19,7 @@
 namespace handpose::sync {
 namespace {
 
+using handpose::testing::ReadText;
 using handpose::testing::TempDir;
 
 struct Score {
@@ -28,7 +33,7 @@ Score ScoreAgainstTruth(const SyncResult& r, const std::filesystem::path& truth_
   Score s;
   s.offset_err_ms = (r.clock.offset_s - h5.ReadScalar("clock/offset_s", "s")) * 1e3;
   s.drift_true = h5.ReadScalar("clock/drift_ppm", "ppm");
-  s.se_ms = r.events.ok ? r.events.offset_se_s * 1e3 : 0.0;
+  s.se_ms = r.trajectory.ok ? r.trajectory.offset_se_s * 1e3 : r.events.ok ? r.events.offset_se_s * 1e3 : 0.0;
   const auto frame_t = h5.ReadVector<double>("touch/time_s", -1, "s");
   const auto frame = h5.ReadVector<int>("touch/samples/frame");
   const auto id = h5.ReadVector<int>("touch/samples/contact_id");
@@ -80,13 +85,48 @@ TEST(SyncAgainstSynthTruth, MainJobScaleOverSeedsAndOffsets) {
                   r.clock.drift_ppm, r.clock.drift_se_ppm, r.events.matched_begins, r.events.matched_ends, s.label_acc,
                   s.samples, s.unwritten);
       EXPECT_TRUE(r.events.ok) << session;
+      EXPECT_EQ(r.clock_source, "trajectory") << session << ": " << r.trajectory.reason;
       EXPECT_GE(s.label_acc, 0.99) << "seed " << c.seed << " " << session;
       EXPECT_GT(s.samples, 1000);
-      // The event fit's cluster-robust standard error is honest: the error stays within
-      // 3 of them (and within 4 ms, the statistical floor of these short sessions: see
-      // docs/sync.md; the 1 ms is NOT reached at this scale).
+      // The final (trajectory) fit's cluster-robust standard error is honest: the error
+      // stays within 3 of them. The 1 ms is NOT reached on every session at this
+      // scale (docs/sync.md): the bounds are those measured on seeds 1-8 (train max
+      // 1.36 ms, test max 2.71 ms), not tuned to these seeds.
       EXPECT_LE(std::abs(s.offset_err_ms), 3.0 * s.se_ms + 0.3) << "seed " << c.seed << " " << session;
-      EXPECT_LE(std::abs(s.offset_err_ms), 4.0) << "seed " << c.seed << " " << session;
+      EXPECT_LE(std::abs(s.offset_err_ms), session == "train" ? 1.5 : 3.5) << "seed " << c.seed << " " << session;
+      // Trials: one per simulated episode (pause-separated), found from the contacts alone.
+      io::H5Reader truth(dir / "truth" / (session + ".h5"), synth::kTruthFormat, synth::kTruthFormatVersion);
+      const auto episodes = truth.ReadVector<double>("episodes/approach_start_s", -1, "s");
+      EXPECT_EQ(r.trials.source, "contact_gaps");
+      EXPECT_EQ(r.trials.names.size(), episodes.size()) << "seed " << c.seed << " " << session;
+      if (session == "train") {
+        EXPECT_EQ(episodes.size(), 41u);
+        // A descriptor trial table (mocap clock) is honoured: two spans of whole
+        // episodes; frames between and after them are not written.
+        const auto leave = truth.ReadVector<double>("episodes/leave_end_s", -1, "s");
+        const double a0 = episodes[0] - 0.05, a1 = leave[9] + 0.05, b0 = episodes[20] - 0.05, b1 = leave[30] + 0.05;
+        const auto toml = dir / session / "session_trials.toml";
+        std::ofstream(toml) << ReadText(dir / session / "session.toml")
+                            << fmt::format("\n[[trials]]\nname = \"first\"\nbegin_s = {:.6f}\nend_s = {:.6f}\n"
+                                           "\n[[trials]]\nname = \"second\"\nbegin_s = {:.6f}\nend_s = {:.6f}\n",
+                                           a0, a1, b0, b1);
+        const SyncResult rt = SynchronizeSession(ReadSessionDescriptor(toml), SyncOptions{});
+        EXPECT_EQ(rt.trials.source, "descriptor");
+        ASSERT_EQ(rt.trials.names.size(), 2u);
+        EXPECT_EQ(rt.trials.names[1], "second");
+        EXPECT_GT(rt.frames_outside_trials, 0);
+        int rows0 = 0, rows1 = 0;
+        for (std::size_t i = 0; i < rt.time_s.size(); ++i) {
+          const double t = rt.time_s[i];
+          ASSERT_TRUE((t >= a0 && t < a1) || (t >= b0 && t < b1)) << t;
+          EXPECT_EQ(rt.trial[i], t < a1 ? 0 : 1);
+          (rt.trial[i] == 0 ? rows0 : rows1) += 1;
+        }
+        EXPECT_EQ(rows0, rt.trials.rows[0]);
+        EXPECT_EQ(rows1, rt.trials.rows[1]);
+        EXPECT_GT(rows0, 100);
+        EXPECT_GT(rows1, 100);
+      }
       sum_abs += std::abs(s.offset_err_ms);
       worst = std::max(worst, std::abs(s.offset_err_ms));
       within_1ms += std::abs(s.offset_err_ms) <= 1.0;
@@ -95,7 +135,7 @@ TEST(SyncAgainstSynthTruth, MainJobScaleOverSeedsAndOffsets) {
   }
   std::printf("offset |error| over %d sessions: mean %.3f ms, max %.3f ms, %d within 1 ms\n", n, sum_abs / n, worst,
               within_1ms);
-  EXPECT_LE(sum_abs / n, 2.5);
+  EXPECT_LE(sum_abs / n, 1.5);
 }
 
 }  // namespace

@@ -121,7 +121,7 @@ SessionDescriptor ReadSessionDescriptor(const fs::path& path) {
   } catch (const toml::parse_error& e) {
     throw ConfigError(fmt::format("{}: line {}: {}", r.source(), e.source().begin.line, e.description()));
   }
-  r.CheckKeys(doc, "", {"format", "format_version", "name", "subject", "hand", "mocap", "touch", "device", "tablet", "sync"});
+  r.CheckKeys(doc, "", {"format", "format_version", "name", "subject", "hand", "mocap", "touch", "device", "tablet", "sync", "trials"});
   const std::string format = r.String(doc, "format", "", true);
   if (format != "handpose.session-descriptor")
     throw ConfigError(fmt::format("{}: format: expected \"handpose.session-descriptor\", got \"{}\"", r.source(), format));
@@ -196,11 +196,12 @@ SessionDescriptor ReadSessionDescriptor(const fs::path& path) {
   }
 
   if (const toml::table* s = r.Table(doc, "sync", false)) {
-    r.CheckKeys(*s, "sync", {"max_offset_s", "contact_height_mm", "min_overlap_s", "fit_drift"});
+    r.CheckKeys(*s, "sync", {"max_offset_s", "contact_height_mm", "min_overlap_s", "fit_drift", "trial_gap_s"});
     d.sync.max_offset_s = r.Number(*s, "max_offset_s", "sync.", d.sync.max_offset_s);
     d.sync.contact_height_mm = r.Number(*s, "contact_height_mm", "sync.", d.sync.contact_height_mm);
     d.sync.min_overlap_s = r.Number(*s, "min_overlap_s", "sync.", d.sync.min_overlap_s);
     d.sync.fit_drift = r.Bool(*s, "fit_drift", "sync.", d.sync.fit_drift);
+    d.sync.trial_gap_s = r.Number(*s, "trial_gap_s", "sync.", d.sync.trial_gap_s);
     auto positive = [&](double v, const char* key) {
       if (!(v > 0.0) || !std::isfinite(v))
         throw ConfigError(fmt::format("{}: sync.{}: expected a positive number, got {}", r.source(), key, v));
@@ -208,6 +209,33 @@ SessionDescriptor ReadSessionDescriptor(const fs::path& path) {
     positive(d.sync.max_offset_s, "max_offset_s");
     positive(d.sync.contact_height_mm, "contact_height_mm");
     positive(d.sync.min_overlap_s, "min_overlap_s");
+    positive(d.sync.trial_gap_s, "trial_gap_s");
+  }
+
+  if (const toml::node* n = doc.get("trials")) {
+    const toml::array* a = n->as_array();
+    if (a == nullptr || !a->is_array_of_tables()) r.Fail("trials", "an array of tables ([[trials]])", n);
+    for (std::size_t k = 0; k < a->size(); ++k) {
+      const toml::table& t = *(*a)[k].as_table();
+      const std::string where = fmt::format("trials[{}].", k);
+      r.CheckKeys(t, fmt::format("trials[{}]", k), {"name", "begin_s", "end_s"});
+      TrialSpec spec;
+      spec.name = r.String(t, "name", where, false, fmt::format("trial{}", k + 1));
+      if (t.get("begin_s") == nullptr || t.get("end_s") == nullptr) r.Fail(where + "begin_s/end_s", "two numbers", nullptr);
+      spec.begin_s = r.Number(t, "begin_s", where, 0.0);
+      spec.end_s = r.Number(t, "end_s", where, 0.0);
+      if (!std::isfinite(spec.begin_s) || !std::isfinite(spec.end_s) || !(spec.end_s > spec.begin_s))
+        throw ConfigError(fmt::format("{}: {}: expected finite begin_s < end_s (mocap clock, s), got {} .. {}", r.source(),
+                                      where.substr(0, where.size() - 1), spec.begin_s, spec.end_s));
+      d.trials.push_back(spec);
+    }
+    std::stable_sort(d.trials.begin(), d.trials.end(),
+                     [](const TrialSpec& x, const TrialSpec& y) { return x.begin_s < y.begin_s; });
+    for (std::size_t k = 1; k < d.trials.size(); ++k)
+      if (d.trials[k].begin_s < d.trials[k - 1].end_s)
+        throw ConfigError(fmt::format("{}: trials: \"{}\" ({} .. {} s) overlaps \"{}\" ({} .. {} s); trials must not overlap",
+                                      r.source(), d.trials[k].name, d.trials[k].begin_s, d.trials[k].end_s,
+                                      d.trials[k - 1].name, d.trials[k - 1].begin_s, d.trials[k - 1].end_s));
   }
 
   d.hand_model_path = ResolveHandModel(d.hand_model, base);

@@ -124,6 +124,11 @@ struct Kin {
   Eigen::MatrixXd q;  // frames x dofs, mocap frame
   std::vector<bool> valid;
   std::vector<Eigen::Matrix<double, kNumFingers, 3>> tips;  // cm, mocap frame
+  // The fingertip paths of the trajectory fit (cm, mocap frame, NaN = unknown): the tip
+  // marker carried rigidly to the fingertip site with the distal segment's orientation
+  // where the finger has a tip marker (its error is the cameras', white), else `tips`.
+  std::vector<Eigen::Matrix<double, kNumFingers, 3>> paths;
+  std::vector<std::array<Eigen::Matrix3d, kNumFingers>> segment_r;  // mocap_from_distal-segment rotations
 };
 
 // Interpolates fingertips (mocap frame) at mocap time t; false when outside/invalid.
@@ -185,6 +190,28 @@ SyncResult SynchronizeSession(const SessionDescriptor& d, const SyncOptions& o) 
   }
   kin.valid.assign(static_cast<std::size_t>(n), false);
   kin.tips.resize(static_cast<std::size_t>(n));
+  kin.paths.assign(static_cast<std::size_t>(n),
+                   Eigen::Matrix<double, kNumFingers, 3>::Constant(std::numeric_limits<double>::quiet_NaN()));
+  if (o.refine_trajectories) kin.segment_r.resize(static_cast<std::size_t>(n));
+  // Tip markers: recording index and skeleton offset of each finger's distal-segment marker.
+  std::array<int, kNumFingers> tip_marker{};
+  std::array<Eigen::Vector3d, kNumFingers> tip_lever{};  // fingertip site minus marker site (distal frame, cm)
+  tip_marker.fill(-1);
+  if (o.refine_trajectories && o.trajectory_tip_markers && !rec.marker_labels.empty()) {
+    const MarkerMap map = o.marker_map.empty() ? MarkerMapFromModel(model, rec.marker_labels, d.marker_map)
+                                               : ReadMarkerMap(o.marker_map, model);
+    for (int f = 0; f < kNumFingers; ++f) {
+      const kinematics::Site& tip = model.fingertips()[static_cast<std::size_t>(f)];
+      const auto it = std::find_if(map.entries.begin(), map.entries.end(),
+                                   [&](const MarkerMapEntry& e) { return e.joint == tip.joint; });
+      if (it == map.entries.end()) continue;
+      const auto idx = rec.MarkerIndex(it->label);
+      if (!idx) continue;
+      tip_marker[static_cast<std::size_t>(f)] = static_cast<int>(*idx);
+      tip_lever[static_cast<std::size_t>(f)] = tip.offset_cm - it->offset_cm;
+      ++r.trajectory_marker_fingers;
+    }
+  }
   kinematics::HandModelData data(model);
   std::vector<Eigen::Vector3d> all_tips;
   for (int i = 0; i < n; ++i) {
@@ -194,6 +221,19 @@ SyncResult SynchronizeSession(const SessionDescriptor& d, const SyncOptions& o) 
     // A marker fit's bone scale stretches the hand about the wrist.
     const Eigen::RowVector3d wrist = kin.q.row(i).head<3>();
     kin.tips[static_cast<std::size_t>(i)] = (r.marker_scale * (data.fingertip_world.rowwise() - wrist)).rowwise() + wrist;
+    for (int f = 0; f < kNumFingers; ++f) {
+      if (o.refine_trajectories)
+        kin.segment_r[static_cast<std::size_t>(i)][static_cast<std::size_t>(f)] =
+            data.joint_world[static_cast<std::size_t>(model.fingertips()[static_cast<std::size_t>(f)].joint)].linear();
+      const int m = tip_marker[static_cast<std::size_t>(f)];
+      if (m < 0) {
+        kin.paths[static_cast<std::size_t>(i)].row(f) = kin.tips[static_cast<std::size_t>(i)].row(f);
+      } else if (rec.visible(i, m)) {
+        const Eigen::Matrix3d rot = data.joint_world[static_cast<std::size_t>(model.fingertips()[static_cast<std::size_t>(f)].joint)].linear();
+        kin.paths[static_cast<std::size_t>(i)].row(f) =
+            (rec.positions_mm[static_cast<std::size_t>(i)].col(m) / kMmPerCm + r.marker_scale * rot * tip_lever[static_cast<std::size_t>(f)]).transpose();
+      }
+    }
     for (int f = 0; f < kNumFingers; ++f) all_tips.emplace_back(kin.tips[static_cast<std::size_t>(i)].row(f).transpose());
     ++r.mocap_valid_frames;
   }
@@ -460,6 +500,120 @@ SyncResult SynchronizeSession(const SessionDescriptor& d, const SyncOptions& o) 
     r.tablet = TabletFromPlane(r.plane, m.topLeftCorner<2, 2>(), m.topRightCorner<2, 1>());
   }
 
+  // ---- trajectory refinement: touch paths against fingertip paths (docs/sync.md §5) ----
+  r.clock_source = r.events.ok ? "events" : "counts";
+  if (o.refine_trajectories) {
+    // Labels for the fit: per frame the minimum-distance assignment of the contacts to
+    // the five (posed) fingertips in T, then each contact's majority finger.
+    std::map<int, std::pair<double, double>> life;  // contact id -> first, last frame time (touch clock)
+    for (const auto& fr : touch.frames)
+      for (const auto& c : fr.contacts) {
+        auto [it, inserted] = life.try_emplace(c.contact_id, fr.time_s, fr.time_s);
+        if (!inserted) it->second.second = fr.time_s;
+      }
+    auto label_samples = [&]() {
+      std::vector<TrajectorySample> out;
+      std::vector<char> keep;
+      std::vector<int> ids;
+      std::map<int, std::array<int, kNumFingers>> votes;
+      std::vector<int> frame_label;
+      for (const auto& fr : touch.frames) {
+        if (fr.contacts.empty() || fr.contacts.size() > static_cast<std::size_t>(kNumFingers)) continue;
+        Eigen::Matrix<double, kNumFingers, 3> tips;
+        if (!TipsAt(kin, rec.rate_hz, mocap_time(fr.time_s), &tips)) continue;
+        Eigen::MatrixXd cost(static_cast<Eigen::Index>(fr.contacts.size()), kNumFingers);
+        for (std::size_t j = 0; j < fr.contacts.size(); ++j) {
+          const Eigen::Vector3d p(fr.contacts[j].x_in * kCmPerInch, fr.contacts[j].y_in * kCmPerInch, 0.0);
+          for (int f = 0; f < kNumFingers; ++f)
+            cost(static_cast<Eigen::Index>(j), f) = (r.tablet.ToTablet(tips.row(f).transpose()) - p).norm();
+        }
+        const std::vector<int> a = AssignMinCost(cost);
+        for (std::size_t j = 0; j < fr.contacts.size(); ++j) {
+          TrajectorySample smp;
+          smp.touch_time_s = fr.time_s;
+          smp.xy_cm = Eigen::Vector2d(fr.contacts[j].x_in, fr.contacts[j].y_in) * kCmPerInch;
+          out.push_back(smp);
+          const auto& span = life[fr.contacts[j].contact_id];
+          keep.push_back(fr.time_s - span.first >= o.trajectory_edge_s && span.second - fr.time_s >= o.trajectory_edge_s);
+          ids.push_back(fr.contacts[j].contact_id);
+          frame_label.push_back(a[j]);
+          ++votes.try_emplace(fr.contacts[j].contact_id, std::array<int, kNumFingers>{}).first->second[static_cast<std::size_t>(a[j])];
+        }
+      }
+      std::vector<TrajectorySample> kept;
+      for (std::size_t k = 0; k < out.size(); ++k) {
+        if (!keep[k]) continue;
+        const auto& v = votes[ids[k]];
+        out[k].finger = static_cast<int>(std::max_element(v.begin(), v.end()) - v.begin());
+        kept.push_back(out[k]);
+      }
+      return kept;
+    };
+    for (int round = 0; round < o.trajectory_rounds; ++round) {
+      // Paths in the plane coordinates of the current T (x, y); the fit's 2-D map is
+      // then a correction of the current in-plane pose.
+      FingertipPaths paths;
+      paths.rate_hz = rec.rate_hz;
+      paths.uv_cm.setConstant(n, 2 * kNumFingers, std::numeric_limits<double>::quiet_NaN());
+      paths.segment_rows.setConstant(n, 6 * kNumFingers, std::numeric_limits<double>::quiet_NaN());
+      const Eigen::Matrix3d tablet_from_mocap = r.tablet.mocap_from_tablet_r.transpose();
+      for (int i = 0; i < n; ++i) {
+        if (!kin.valid[static_cast<std::size_t>(i)]) continue;
+        for (int f = 0; f < kNumFingers; ++f) {
+          const Eigen::Vector3d p = kin.paths[static_cast<std::size_t>(i)].row(f).transpose();
+          if (p.allFinite()) paths.uv_cm.row(i).segment<2>(2 * f) = r.tablet.ToTablet(p).head<2>().transpose();
+          const Eigen::Matrix3d ts = tablet_from_mocap * kin.segment_r[static_cast<std::size_t>(i)][static_cast<std::size_t>(f)];
+          paths.segment_rows.row(i).segment<3>(6 * f) = ts.row(0);
+          paths.segment_rows.row(i).segment<3>(6 * f + 3) = ts.row(1);
+        }
+      }
+      TrajectoryFitOptions to = o.trajectory;
+      to.fit_drift = to.fit_drift && d.sync.fit_drift;
+      to.drift_prior_ppm = o.events.drift_prior_ppm;
+      std::vector<TrajectorySample> samples = label_samples();
+      TrajectoryFit tf = FitClockToTrajectories(paths, samples, r.clock.offset_s, r.clock.drift_ppm, 0.0,
+                                                Eigen::Vector2d::Zero(), to);
+      if (tf.ok && r.events.ok && !samples.empty()) {
+        double lo = samples.front().touch_time_s, hi = lo;
+        for (const auto& smp : samples) lo = std::min(lo, smp.touch_time_s), hi = std::max(hi, smp.touch_time_s);
+        const double mid = (lo + hi) / 2;
+        const double gap = (tf.offset_s + tf.drift_ppm * 1e-6 * mid) - (r.events.offset_s + r.events.drift_ppm * 1e-6 * mid);
+        const double se = std::hypot(tf.offset_se_s, r.events.offset_se_s);
+        if (std::abs(gap) > o.trajectory_agreement_se * se) {
+          tf.ok = false;
+          tf.reason = fmt::format("disagrees with the event clock by {:+.2f} ms mid-log ({:.1f} combined standard errors)",
+                                  gap * 1e3, std::abs(gap) / se);
+        }
+      }
+      if (!tf.ok) {
+        if (round == 0) {
+          r.trajectory = tf;
+          LogWarn("{}: no trajectory refinement ({}); the {} clock stands", context, tf.reason, r.clock_source);
+        }
+        break;
+      }
+      r.trajectory = tf;
+      r.clock.offset_s = tf.offset_s;
+      r.clock.drift_ppm = tf.drift_ppm;
+      if (to.fit_drift) {
+        r.clock.line_drift_ppm = tf.drift_ppm;
+        r.clock.drift_se_ppm = tf.drift_se_ppm;
+      }
+      r.clock_source = "trajectory";
+      if (estimate_inplane) {
+        // mocap_from_tablet_new = mocap_from_tablet * [R(rotation), translation] in the plane.
+        const Eigen::Matrix3d rz = RotationZyx(tf.rotation_rad, 0.0, 0.0);
+        r.tablet.mocap_from_tablet_t_cm += r.tablet.mocap_from_tablet_r * Eigen::Vector3d(tf.translation_cm.x(), tf.translation_cm.y(), 0.0);
+        r.tablet.mocap_from_tablet_r = r.tablet.mocap_from_tablet_r * rz;
+      }
+    }
+    if (r.clock_source == "trajectory")
+      LogInfo("{}: trajectory clock offset {:+.5f} +- {:.5f} s, drift {:+.2f} +- {:.2f} ppm ({} of {} touch samples moving, "
+              "{} clusters, residual sigma {:.2f} mm)",
+              d.name, r.clock.offset_s, r.trajectory.offset_se_s, r.clock.drift_ppm, r.trajectory.drift_se_ppm,
+              r.trajectory.moving_samples, r.trajectory.used_samples, r.trajectory.clusters, r.trajectory.robust_sigma_mm);
+  }
+
   // ---- frames: pose in T, labels ----
   const int nd = model.num_dofs();
   Eigen::MatrixXd qt(n, nd);
@@ -484,6 +638,10 @@ SyncResult SynchronizeSession(const SessionDescriptor& d, const SyncOptions& o) 
     const int i0 = std::min(static_cast<int>(std::floor(x)), n - 1), i1 = std::min(i0 + 1, n - 1);
     if (!kin.valid[static_cast<std::size_t>(i0)] || !kin.valid[static_cast<std::size_t>(i1)]) {
       ++r.frames_dropped_invalid;
+      continue;
+    }
+    if (!d.trials.empty() && !TrialAt(d.trials, mocap_time(fr.time_s))) {
+      ++r.frames_outside_trials;
       continue;
     }
     const double w = x - i0;
@@ -541,13 +699,23 @@ SyncResult SynchronizeSession(const SessionDescriptor& d, const SyncOptions& o) 
   r.contact_id.setConstant(rows, kNumFingers, -1);
   r.pose.resize(rows, nd);
   r.wrist_cm.resize(rows, 3);
-  r.trial.assign(static_cast<std::size_t>(rows), 0);
+  std::vector<int> row_contacts;
   for (int i = 0; i < rows; ++i) {
-    const double t = touch.frames[static_cast<std::size_t>(rows_frame[static_cast<std::size_t>(i)])].time_s;
-    r.touch_time_s.push_back(t);
-    r.time_s.push_back(mocap_time(t));
+    const auto& fr = touch.frames[static_cast<std::size_t>(rows_frame[static_cast<std::size_t>(i)])];
+    r.touch_time_s.push_back(fr.time_s);
+    r.time_s.push_back(mocap_time(fr.time_s));
+    row_contacts.push_back(static_cast<int>(fr.contacts.size()));
     r.pose.row(i) = rows_pose[static_cast<std::size_t>(i)].transpose();
     r.wrist_cm.row(i) = rows_pose[static_cast<std::size_t>(i)].head<3>().transpose();
+  }
+  r.trials = d.trials.empty() ? SegmentTrialsByGaps(r.time_s, row_contacts, d.sync.trial_gap_s)
+                              : TrialsFromTable(r.time_s, d.trials);
+  r.trial = r.trials.trial;
+  if (!d.trials.empty()) {
+    for (std::size_t t = 0; t < r.trials.rows.size(); ++t)
+      if (r.trials.rows[t] == 0)
+        LogWarn("{}: trial \"{}\" ({:.3f} .. {:.3f} s) holds no synchronised frame", d.descriptor_path.string(),
+                r.trials.names[t], r.trials.begin_s[t], r.trials.end_s[t]);
   }
   double dist_sum = 0;
   int agree = 0, in_contact = 0;
@@ -657,6 +825,25 @@ void WriteSyncedSession(const fs::path& path, const SessionDescriptor& d, const 
     h5.SetAttr("sync/events", "clusters", r.events.clusters);
     h5.SetAttr("sync/events", "tip_marker_fingers", r.event_marker_fingers);
   }
+  h5.SetAttr("sync", "clock_source", r.clock_source);
+  if (r.trajectory.ok) {  // the trajectory clock fit (docs/sync.md §5)
+    h5.WriteScalar("sync/trajectory/offset_se_s", r.trajectory.offset_se_s, "s");
+    h5.WriteScalar("sync/trajectory/drift_se_ppm", r.trajectory.drift_se_ppm, "ppm");
+    h5.WriteScalar("sync/trajectory/residual_sigma_mm", r.trajectory.robust_sigma_mm, "mm");
+    Eigen::Matrix<double, 5, 2> offsets;
+    for (int f = 0; f < 5; ++f) offsets.row(f) = r.trajectory.finger_offset_cm[static_cast<std::size_t>(f)].transpose() * kMmPerCm;
+    h5.WriteMatrix("sync/trajectory/finger_offset_mm", offsets, "mm");
+    h5.SetAttr("sync/trajectory", "samples", r.trajectory.used_samples);
+    h5.SetAttr("sync/trajectory", "moving_samples", r.trajectory.moving_samples);
+    h5.SetAttr("sync/trajectory", "clusters", r.trajectory.clusters);
+    h5.SetAttr("sync/trajectory", "tip_marker_fingers", r.trajectory_marker_fingers);
+  }
+  h5.WriteStrings("sync/trials/names", r.trials.names);
+  h5.WriteVector("sync/trials/begin_s", r.trials.begin_s, "s");
+  h5.WriteVector("sync/trials/end_s", r.trials.end_s, "s");
+  h5.WriteVector("sync/trials/frames", r.trials.rows);
+  h5.SetAttr("sync/trials", "source", r.trials.source);
+  h5.SetAttr("sync/counts", "frames_outside_trials", r.frames_outside_trials);
   const MismatchCurve& c = r.clock.global.curve;
   std::vector<double> frac(static_cast<std::size_t>(c.size()));
   for (int i = 0; i < c.size(); ++i) frac[static_cast<std::size_t>(i)] = c.Fraction(i);

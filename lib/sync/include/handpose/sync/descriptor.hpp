@@ -30,6 +30,16 @@ struct SyncSettings {
   double contact_height_mm = 6.0;
   double min_overlap_s = 10.0;
   bool fit_drift = true;
+  // Without a trial table: a pause of at least this long with no touch contact starts
+  // a new trial (docs/session-descriptor.md).
+  double trial_gap_s = 0.5;
+};
+
+// One row of the descriptor's [[trials]] table: a named span of the mocap clock
+// (seconds from the recording's first frame), begin inclusive, end exclusive.
+struct TrialSpec {
+  std::string name;
+  double begin_s = 0.0, end_s = 0.0;
 };
 
 struct SessionDescriptor {
@@ -47,6 +57,7 @@ struct SessionDescriptor {
   io::DeviceGeometry device;
   std::optional<TabletPoseSpec> tablet;
   SyncSettings sync;
+  std::vector<TrialSpec> trials;  // sorted by begin_s, non-overlapping; empty: segment by contact gaps
 };
 
 // `path` is a session folder or its session.toml. Throws IoError when it cannot be

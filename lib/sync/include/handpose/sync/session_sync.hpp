@@ -17,6 +17,8 @@
 #include "handpose/sync/events.hpp"
 #include "handpose/sync/marker_fit.hpp"
 #include "handpose/sync/tablet.hpp"
+#include "handpose/sync/trajectory.hpp"
+#include "handpose/sync/trials.hpp"
 
 namespace handpose::sync {
 
@@ -38,6 +40,18 @@ struct SyncOptions {
   RetimeOptions retime;
   bool event_tip_markers = true;     // re-time with the fingertip markers' heights when present
   int tablet_iterations = 4;
+  // Final clock (and in-plane tablet map) from the paths of moving contacts (trajectory.hpp)
+  // after the event fit, which stays the fallback.
+  bool refine_trajectories = true;
+  TrajectoryFitOptions trajectory;
+  int trajectory_rounds = 2;          // labels <-> fit
+  // Samples this close to their contact's first or last frame are left out: while the pad
+  // lands or rolls off, the touch centroid does not follow the fingertip.
+  double trajectory_edge_s = 0.05;
+  // The trajectory and event clocks are independent measurements: when they differ (mid-log)
+  // by more than this many combined standard errors, the event clock stands.
+  double trajectory_agreement_se = 4.0;
+  bool trajectory_tip_markers = true; // fingertips carried from the tip markers where the recording has them
   std::filesystem::path marker_map;  // for pose_source = markers; empty: the model's sites
   MarkerFitOptions marker_fit;
   std::uint64_t seed = 1;
@@ -67,6 +81,11 @@ struct SyncResult {
 
   ClockFit clock;
   EventClockFit events;                // the event refinement (events.ok: applied)
+  TrajectoryFit trajectory;            // the trajectory refinement (trajectory.ok: applied)
+  std::string clock_source;            // "trajectory", "events" or "counts": what the final clock is
+  int trajectory_marker_fingers = 0;   // fingers whose path came from their tip marker
+  TrialSegmentation trials;
+  int frames_outside_trials = 0;       // touch frames outside the descriptor's [[trials]] (not written)
   double event_threshold_mm = 0.0;
   int event_marker_fingers = 0;        // fingers re-timed with their tip marker
   double coarse_offset_s = 0.0;        // with contact_height_mm

@@ -1,0 +1,345 @@
+#include "handpose/sync/trajectory.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+#include <Eigen/Cholesky>
+#include <Eigen/LU>
+#include <fmt/format.h>
+
+namespace handpose::sync {
+namespace {
+
+Eigen::Vector2d At(const FingertipPaths& p, Eigen::Index i, int f) { return p.uv_cm.row(i).segment<2>(2 * f).transpose(); }
+bool Known(const FingertipPaths& p, Eigen::Index i, int f) {
+  return i >= 0 && i < p.uv_cm.rows() && std::isfinite(p.uv_cm(i, 2 * f)) && std::isfinite(p.uv_cm(i, 2 * f + 1));
+}
+
+}  // namespace
+
+bool InterpolatePath(const FingertipPaths& p, int f, double t_s, Eigen::Vector2d* pos, Eigen::Vector2d* vel) {
+  const double x = t_s * p.rate_hz;
+  const Eigen::Index n = p.uv_cm.rows();
+  if (!(x >= 0.0) || x > static_cast<double>(n - 1) || n < 2) return false;
+  Eigen::Index i = std::min<Eigen::Index>(static_cast<Eigen::Index>(std::floor(x)), n - 2);
+  if (!Known(p, i, f) || !Known(p, i + 1, f)) return false;
+  const double u = x - static_cast<double>(i);
+  const Eigen::Vector2d p0 = At(p, i, f), p1 = At(p, i + 1, f);
+  // Tangents per frame step: central differences where both neighbours are known,
+  // else the chord (so a gap next to the interval degrades to a one-sided estimate).
+  const Eigen::Vector2d m0 = Known(p, i - 1, f) ? Eigen::Vector2d((p1 - At(p, i - 1, f)) / 2) : Eigen::Vector2d(p1 - p0);
+  const Eigen::Vector2d m1 = Known(p, i + 2, f) ? Eigen::Vector2d((At(p, i + 2, f) - p0) / 2) : Eigen::Vector2d(p1 - p0);
+  const double u2 = u * u, u3 = u2 * u;
+  *pos = (2 * u3 - 3 * u2 + 1) * p0 + (u3 - 2 * u2 + u) * m0 + (-2 * u3 + 3 * u2) * p1 + (u3 - u2) * m1;
+  if (vel != nullptr)
+    *vel = p.rate_hz * ((6 * u2 - 6 * u) * p0 + (3 * u2 - 4 * u + 1) * m0 + (-6 * u2 + 6 * u) * p1 + (3 * u2 - 2 * u) * m1);
+  return true;
+}
+
+bool PathChordVelocity(const FingertipPaths& p, int f, double t_s, int reach, Eigen::Vector2d* vel) {
+  const double x = t_s * p.rate_hz;
+  const Eigen::Index n = p.uv_cm.rows();
+  if (!(x >= 0.0) || x > static_cast<double>(n - 1) || n < 2) return false;
+  const Eigen::Index i = std::min<Eigen::Index>(static_cast<Eigen::Index>(std::floor(x)), n - 2);
+  reach = std::max(reach, 2);
+  // Least-squares slope over frames i-reach..i-2 and i+3..i+1+reach (the interpolation's
+  // frames i-1..i+2 left out), time measured from the interval's middle i + 1/2.
+  double sw = 0, st = 0, stt = 0;
+  Eigen::Vector2d sp = Eigen::Vector2d::Zero(), stp = Eigen::Vector2d::Zero();
+  int before = 0, after = 0;
+  for (Eigen::Index k = i - reach; k <= i + 1 + reach; ++k) {
+    if ((k >= i - 1 && k <= i + 2) || !Known(p, k, f)) continue;
+    const double t = static_cast<double>(k) - (static_cast<double>(i) + 0.5);
+    const Eigen::Vector2d q = At(p, k, f);
+    sw += 1, st += t, stt += t * t, sp += q, stp += t * q;
+    (k < i ? before : after) += 1;
+  }
+  if (before < 1 || after < 1) return false;
+  const double den = sw * stt - st * st;
+  if (!(den > 0)) return false;
+  *vel = (sw * stp - st * sp) / den * p.rate_hz;
+  return true;
+}
+
+TrajectoryFit FitClockToTrajectories(const FingertipPaths& paths, const std::vector<TrajectorySample>& samples,
+                                     double offset0_s, double drift0_ppm, double rotation0_rad,
+                                     const Eigen::Vector2d& translation0_cm, const TrajectoryFitOptions& o) {
+  TrajectoryFit fit;
+  fit.samples = static_cast<int>(samples.size());
+  fit.offset_s = offset0_s;
+  fit.drift_ppm = drift0_ppm;
+  // Parameters: offset (s), drift (ppm), rotation (rad), then one 2-D translation per
+  // finger group (all fingers share one without per-finger offsets).
+  std::array<int, 5> group{};
+  std::array<int, 5> count{};
+  for (const auto& s : samples)
+    if (s.finger >= 0 && s.finger < 5) ++count[static_cast<std::size_t>(s.finger)];
+  int groups = 0;
+  for (int f = 0; f < 5; ++f) {
+    group[static_cast<std::size_t>(f)] = -1;
+    if (count[static_cast<std::size_t>(f)] == 0) continue;
+    group[static_cast<std::size_t>(f)] = o.per_finger_offsets ? groups++ : 0;
+    if (!o.per_finger_offsets) groups = 1;
+  }
+  if (groups == 0) {
+    fit.reason = "no labelled touch samples";
+    return fit;
+  }
+  // Segment-frame offsets: three more parameters per finger with samples.
+  const bool seg = o.segment_offsets && paths.segment_rows.rows() == paths.uv_cm.rows() && paths.segment_rows.cols() == 30;
+  std::array<int, 5> seg_col{};
+  int np = 3 + 2 * groups;
+  for (int f = 0; f < 5; ++f) {
+    seg_col[static_cast<std::size_t>(f)] = -1;
+    if (seg && count[static_cast<std::size_t>(f)] > 0) seg_col[static_cast<std::size_t>(f)] = np, np += 3;
+  }
+  Eigen::VectorXd p = Eigen::VectorXd::Zero(np);
+  p[0] = offset0_s;
+  p[1] = drift0_ppm;
+  p[2] = rotation0_rad;
+  for (int g = 0; g < groups; ++g) p.segment<2>(3 + 2 * g) = translation0_cm;
+  const double prior_drift = o.fit_drift ? 0.0 : drift0_ppm;
+
+  struct Eval {
+    bool ok = false;
+    Eigen::Vector2d r, v;
+    Eigen::Matrix<double, 2, 3> l = Eigen::Matrix<double, 2, 3>::Zero();  // segment rows at tau
+  };
+  // Segment rows of finger f at mocap time t, linearly interpolated (they turn slowly).
+  auto segment_rows = [&](int f, double t, Eigen::Matrix<double, 2, 3>* l) {
+    const double x = t * paths.rate_hz;
+    const Eigen::Index n = paths.segment_rows.rows();
+    const Eigen::Index i = std::clamp<Eigen::Index>(static_cast<Eigen::Index>(std::floor(x)), 0, n - 2);
+    const double w = x - static_cast<double>(i);
+    const auto a = paths.segment_rows.row(i).segment<6>(6 * f), b = paths.segment_rows.row(i + 1).segment<6>(6 * f);
+    if (!a.allFinite() || !b.allFinite()) return false;
+    const Eigen::Matrix<double, 1, 6> m = (1 - w) * a + w * b;
+    *l << m[0], m[1], m[2], m[3], m[4], m[5];
+    return true;
+  };
+  std::vector<Eval> ev(samples.size());
+  std::vector<char> excluded(samples.size(), 0);
+  auto evaluate = [&](const Eigen::VectorXd& q) {
+    const double c = std::cos(q[2]), s = std::sin(q[2]);
+    Eigen::Matrix2d rot;
+    rot << c, -s, s, c;
+    for (std::size_t k = 0; k < samples.size(); ++k) {
+      const auto& smp = samples[k];
+      Eval& e = ev[k];
+      e.ok = false;
+      if (smp.finger < 0 || smp.finger > 4 || excluded[k]) continue;
+      const double tau = q[0] + (1.0 + q[1] * 1e-6) * smp.touch_time_s;
+      Eigen::Vector2d pos;
+      if (!InterpolatePath(paths, smp.finger, tau, &pos, nullptr) || !PathChordVelocity(paths, smp.finger, tau, o.velocity_reach_frames, &e.v))
+        continue;
+      e.r = rot * smp.xy_cm + q.segment<2>(3 + 2 * group[static_cast<std::size_t>(smp.finger)]) - pos;
+      const int sc = seg_col[static_cast<std::size_t>(smp.finger)];
+      if (sc >= 0) {
+        if (!segment_rows(smp.finger, tau, &e.l)) continue;
+        e.r -= e.l * q.segment<3>(sc);
+      }
+      e.ok = true;
+    }
+  };
+  auto robust_sigma = [&]() {
+    std::vector<double> d;
+    for (const auto& e : ev)
+      if (e.ok) d.push_back(e.r.norm());
+    if (d.empty()) return 0.0;
+    const auto mid = d.begin() + static_cast<std::ptrdiff_t>(d.size() / 2);
+    std::nth_element(d.begin(), mid, d.end());
+    return *mid / 1.1774;  // median of a 2-D Gaussian's radius = sqrt(2 ln 2) sigma
+  };
+
+  Eigen::MatrixXd h(np, np);
+  Eigen::VectorXd g(np);
+  double sigma = 0.0, lambda = 0.0;
+  auto weight = [&](const Eval& e) {
+    const double a = e.r.norm(), k = o.huber_k * sigma;
+    return a <= k ? 1.0 : k / a;
+  };
+  // Normal equations of the weighted problem at the current evaluation.
+  auto assemble = [&](const Eigen::VectorXd& q) {
+    const double c = std::cos(q[2]), s = std::sin(q[2]);
+    Eigen::Matrix2d drot;
+    drot << -s, -c, c, -s;
+    h.setZero();
+    g.setZero();
+    Eigen::Matrix<double, 2, Eigen::Dynamic> j(2, np);
+    for (std::size_t k = 0; k < samples.size(); ++k) {
+      const Eval& e = ev[k];
+      if (!e.ok) continue;
+      j.setZero();
+      j.col(0) = -e.v;
+      j.col(1) = -e.v * 1e-6 * samples[k].touch_time_s;
+      j.col(2) = drot * samples[k].xy_cm;
+      const int col = 3 + 2 * group[static_cast<std::size_t>(samples[k].finger)];
+      j(0, col) = 1.0;
+      j(1, col + 1) = 1.0;
+      if (const int sc = seg_col[static_cast<std::size_t>(samples[k].finger)]; sc >= 0) j.middleCols<3>(sc) = -e.l;
+      const double w = weight(e);
+      h.noalias() += w * j.transpose() * j;
+      g.noalias() += w * j.transpose() * e.r;
+    }
+    if (o.fit_drift && o.drift_prior_ppm > 0) {
+      h(1, 1) += lambda;
+      g[1] += lambda * (q[1] - prior_drift);
+    }
+    if (o.segment_offset_prior_cm > 0) {
+      const double ls = sigma * sigma / (o.segment_offset_prior_cm * o.segment_offset_prior_cm);
+      for (int f = 0; f < 5; ++f) {
+        const int sc = seg_col[static_cast<std::size_t>(f)];
+        if (sc < 0) continue;
+        for (int a = 0; a < 3; ++a) h(sc + a, sc + a) += ls, g[sc + a] += ls * q[sc + a];
+      }
+    }
+    if (!o.fit_drift) {  // drift held at drift0: decouple its row and column
+      h.row(1).setZero();
+      h.col(1).setZero();
+      h(1, 1) = 1.0;
+      g[1] = 0.0;
+    }
+  };
+
+  evaluate(p);
+  for (std::size_t k = 0; k < ev.size(); ++k)
+    if (ev[k].ok && ev[k].v.norm() > o.max_speed_cm_s) excluded[k] = 1, ev[k].ok = false;
+  int moving = 0, used = 0;
+  for (std::size_t k = 0; k < ev.size(); ++k) {
+    if (!ev[k].ok) continue;
+    ++used;
+    moving += ev[k].v.norm() >= o.moving_speed_cm_s;
+  }
+  fit.used_samples = used;
+  fit.moving_samples = moving;
+  if (moving < o.min_moving_samples) {
+    fit.reason = fmt::format("{} moving touch samples (fingertip faster than {} cm/s), need {}", moving,
+                             o.moving_speed_cm_s, o.min_moving_samples);
+    return fit;
+  }
+  for (int it = 0; it < o.max_iterations; ++it) {
+    sigma = robust_sigma();
+    if (!(sigma > 0)) {
+      fit.reason = "zero residuals";
+      return fit;
+    }
+    lambda = o.drift_prior_ppm > 0 ? sigma * sigma / (o.drift_prior_ppm * o.drift_prior_ppm) : 0.0;
+    assemble(p);
+    const Eigen::LDLT<Eigen::MatrixXd> ldlt(h);
+    if (ldlt.info() != Eigen::Success || !ldlt.isPositive()) {
+      fit.reason = "singular normal equations";
+      return fit;
+    }
+    const Eigen::VectorXd step = -ldlt.solve(g);
+    if (!step.allFinite()) {
+      fit.reason = "singular normal equations";
+      return fit;
+    }
+    p += step;
+    evaluate(p);
+    fit.iterations = it + 1;
+    if (std::abs(step[0]) < 1e-7 && std::abs(step[1]) < 1e-3 && std::abs(step[2]) < 1e-7) break;
+  }
+
+  // Standard errors at the solution: the larger of the model-based s^2 H^-1 and a
+  // cluster-robust sandwich. Consecutive samples share the slowly varying tracking
+  // error (and the fingers of one hand share the root's), so clusters are blocks of
+  // consecutive samples (a new one after cluster_block_s or a pause of cluster_gap_s).
+  sigma = robust_sigma();
+  lambda = o.drift_prior_ppm > 0 ? sigma * sigma / (o.drift_prior_ppm * o.drift_prior_ppm) : 0.0;
+  assemble(p);
+  const Eigen::MatrixXd bread = h.inverse();
+  std::vector<std::size_t> order(samples.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::sort(order.begin(), order.end(),
+            [&](std::size_t a, std::size_t b) { return samples[a].touch_time_s < samples[b].touch_time_s; });
+  const double cs = std::cos(p[2]), sn = std::sin(p[2]);
+  Eigen::Matrix2d drot;
+  drot << -sn, -cs, cs, -sn;
+  Eigen::MatrixXd meat = Eigen::MatrixXd::Zero(np, np);
+  Eigen::VectorXd gc = Eigen::VectorXd::Zero(np);
+  double ss = 0, wsum = 0;
+  int clusters = 0, inliers = 0, in_cluster = 0;
+  double block_start = 0, last = -1e300;
+  Eigen::Matrix<double, 2, Eigen::Dynamic> j(2, np);
+  for (std::size_t idx : order) {
+    const Eval& e = ev[idx];
+    if (!e.ok) continue;
+    const double t = samples[idx].touch_time_s;
+    if (in_cluster > 0 && (t - block_start > o.cluster_block_s || t - last > o.cluster_gap_s)) {
+      meat.noalias() += gc * gc.transpose();
+      gc.setZero();
+      ++clusters;
+      in_cluster = 0;
+    }
+    if (in_cluster == 0) block_start = t;
+    last = t;
+    ++in_cluster;
+    j.setZero();
+    j.col(0) = -e.v;
+    j.col(1) = -e.v * 1e-6 * t;
+    j.col(2) = drot * samples[idx].xy_cm;
+    const int col = 3 + 2 * group[static_cast<std::size_t>(samples[idx].finger)];
+    j(0, col) = 1.0;
+    j(1, col + 1) = 1.0;
+    if (const int sc = seg_col[static_cast<std::size_t>(samples[idx].finger)]; sc >= 0) j.middleCols<3>(sc) = -e.l;
+    const double w = weight(e);
+    gc.noalias() += w * j.transpose() * e.r;
+    ss += w * e.r.squaredNorm();
+    wsum += 1.0;
+    inliers += w >= 1.0;
+  }
+  if (in_cluster > 0) {
+    meat.noalias() += gc * gc.transpose();
+    ++clusters;
+  }
+  const double dof = std::max(1.0, 2.0 * wsum - np);
+  Eigen::MatrixXd cov = ss / dof * bread;
+  if (clusters > np) {
+    const Eigen::MatrixXd robust = static_cast<double>(clusters) / (clusters - np) * bread * meat * bread;
+    for (int a = 0; a < np; ++a) cov(a, a) = std::max(cov(a, a), robust(a, a));
+  }
+  fit.clusters = clusters;
+  fit.inliers = inliers;
+  fit.robust_sigma_mm = sigma * 10.0;
+  fit.offset_s = p[0];
+  fit.drift_ppm = p[1];
+  fit.offset_se_s = std::sqrt(std::max(0.0, cov(0, 0)));
+  fit.drift_se_ppm = o.fit_drift ? std::sqrt(std::max(0.0, cov(1, 1))) : 0.0;
+  fit.rotation_rad = p[2];
+  Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+  int total = 0;
+  for (int f = 0; f < 5; ++f) {
+    fit.finger_samples[static_cast<std::size_t>(f)] = count[static_cast<std::size_t>(f)];
+    if (group[static_cast<std::size_t>(f)] < 0) continue;
+    mean += count[static_cast<std::size_t>(f)] * p.segment<2>(3 + 2 * group[static_cast<std::size_t>(f)]);
+    total += count[static_cast<std::size_t>(f)];
+  }
+  fit.translation_cm = mean / std::max(1, total);
+  for (int f = 0; f < 5; ++f)
+    if (seg_col[static_cast<std::size_t>(f)] >= 0) fit.segment_offset_cm[static_cast<std::size_t>(f)] = p.segment<3>(seg_col[static_cast<std::size_t>(f)]);
+  for (int f = 0; f < 5; ++f)
+    fit.finger_offset_cm[static_cast<std::size_t>(f)] =
+        group[static_cast<std::size_t>(f)] < 0 ? Eigen::Vector2d::Zero()
+                                               : Eigen::Vector2d(p.segment<2>(3 + 2 * group[static_cast<std::size_t>(f)]) - fit.translation_cm);
+  if (!p.allFinite() || !std::isfinite(fit.offset_se_s)) {
+    fit.reason = "no finite solution";
+    return fit;
+  }
+  if (clusters < o.min_clusters) {
+    fit.reason = fmt::format("{} error clusters of moving contacts, need {}", clusters, o.min_clusters);
+    return fit;
+  }
+  double t_mid = 0;
+  if (!order.empty()) t_mid = (samples[order.front()].touch_time_s + samples[order.back()].touch_time_s) / 2;
+  const double change = (p[0] + p[1] * 1e-6 * t_mid) - (offset0_s + drift0_ppm * 1e-6 * t_mid);
+  if (std::abs(change) > o.max_change_s) {
+    fit.reason = fmt::format("moved the clock by {:+.1f} ms mid-log (more than {:.0f} ms)", change * 1e3, o.max_change_s * 1e3);
+    return fit;
+  }
+  fit.ok = true;
+  return fit;
+}
+
+}  // namespace handpose::sync
