@@ -12,6 +12,7 @@
 #include "handpose/estimation/session_file.hpp"
 #include "handpose/export/estimation_export.hpp"
 #include "handpose/export/grasp_export.hpp"
+#include "handpose/export/image_export.hpp"
 #include "handpose/export/onnx_export.hpp"
 #include "handpose/prediction/weights.hpp"
 
@@ -29,6 +30,25 @@ void RunGrasp(const ExportConfig& c, handpose::cli::RunContext& ctx) {
   if (!c.device.empty() || !c.test_session.empty() || c.pca_components > 0 || c.pca_variance > 0)
     throw UsageError("--device, --test-session and --pca-* apply to estimation models, not to " + c.model);
   const prediction::TrainedModel trained = prediction::LoadTrainedModel(c.model, c.checkpoint);
+  if (prediction::UsesImages(trained.config().kind)) {
+    if (c.format != "onnx" || !c.grasp_templates.empty())
+      throw UsageError(fmt::format("{}: network {} (image branch) exports as --format onnx only, without --grasp-templates",
+                                   c.model, prediction::NetworkName(trained.config().kind)));
+    const exporter::ImageNetworkWeights weights = exporter::ReadImageNetwork(c.model, c.checkpoint);
+    const exporter::OnnxReport report = exporter::WriteOnnxImageNetwork(weights, c.out);
+    auto& j = ctx.summary();
+    j["model_kind"] = "grasp_prediction";
+    j["network"] = prediction::NetworkName(weights.kind);
+    j["class_names"] = weights.class_names;
+    j["backbone"] = weights.backbone;
+    j["image_size"] = weights.image_size;
+    j["onnx"] = {{"opset", report.opset}, {"ir_version", report.ir_version}};
+    j["bytes"] = report.bytes;
+    LogInfo("{}: {} network ({} backbone), {} classes, {} bytes (onnx)", c.out, prediction::NetworkName(weights.kind),
+            weights.backbone, weights.class_names.size(), report.bytes);
+    ctx.AddOutput("onnx", c.out);
+    return;
+  }
   const prediction::SequenceNetworkWeights weights = prediction::ExtractSequenceWeights(trained);
   auto& j = ctx.summary();
   j["model_kind"] = "grasp_prediction";
@@ -127,7 +147,7 @@ int main(int argc, char** argv) {
       "database, optionally PCA-reduced (--pca-components / --pca-variance; --test-session reports the labelling "
       "accuracy of the full and the exported database); for a network: the LSTM and dense weights, preprocessing, "
       "class names and optional grasp pose templates (--grasp-templates). --format onnx writes the encoder or the "
-      "network as an ONNX graph, --format torchscript a network as a TorchScript module.",
+      "network as an ONNX graph (hand-image and combined networks: ONNX only, backbone included), --format torchscript a network as a TorchScript module.",
       "handpose-export --model models/quadratic.h5 --format runtime --out quadratic.hprt",
       [](CLI::App& app) {
         app.add_option("--model", config.model, "Trained model: a handpose.estimation_model file or a handpose-train folder")
