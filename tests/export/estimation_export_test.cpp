@@ -37,7 +37,10 @@ void ExpectStreamingMatches(estimation::Encoding encoding) {
     for (std::size_t c = 0; c < rc.size(); ++c) EXPECT_EQ(info.finger[c], ref.finger[i][c]) << "frame " << i;
     if (info.relabelled) {
       ++relabels;
-      EXPECT_NEAR(info.label_distance_sq, ref.score[i], 1e-12 * (1 + ref.score[i])) << "frame " << i;
+      // The runtime maps every assignment with one folded matrix (scale, basis and the KD
+      // frame's rotation times the coefficients): another association of the same sums,
+      // which the cubic fit's large cancelling coefficients amplify to ~1e-11 relative.
+      EXPECT_NEAR(info.label_distance_sq, ref.score[i], 1e-9 * (1 + ref.score[i])) << "frame " << i;
     }
     for (int d = 0; d < model->num_dofs(); ++d) worst = std::max(worst, std::abs(pose[d] - ref.pose(i, d)));
   }

@@ -71,7 +71,7 @@ TEST(CApi, ErrorsHaveCodesAndMessages) {
   EXPECT_EQ(hp_estimator_update(est, c, 1, pose, 9, nullptr), HP_ERR_ARGUMENT);
   EXPECT_NE(std::string(hp_last_error()).find("expected 10"), std::string::npos);
   EXPECT_EQ(hp_estimator_update(nullptr, c, 1, pose, 10, nullptr), HP_ERR_ARGUMENT);
-  EXPECT_EQ(hp_estimator_set_units(est, static_cast<hp_units>(7)), HP_ERR_ARGUMENT);
+  EXPECT_EQ(hp_estimator_set_units(est, 7), HP_ERR_ARGUMENT);
   EXPECT_EQ(hp_estimator_set_units(est, HP_UNITS_NORMALIZED), HP_OK);
   hp_estimator_free(est);
   hp_model_free(model);

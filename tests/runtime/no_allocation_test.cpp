@@ -46,7 +46,8 @@ namespace {
 
 TEST(NoAllocation, CountingAllocatorSeesAllocations) {
   const long before = g_allocations.load();
-  auto* v = new std::vector<int>(100);
+  // Through a volatile pointer: the compiler may not elide a new whose result escapes.
+  std::vector<int>* volatile v = new std::vector<int>(100);
   delete v;
   EXPECT_GE(g_allocations.load() - before, 2);  // the check itself can fail
 }

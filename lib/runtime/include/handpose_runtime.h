@@ -89,7 +89,9 @@ HP_API int hp_model_sequence_length(const hp_model* model);
 
 HP_API hp_status hp_estimator_create(const hp_model* model, hp_estimator** out);
 HP_API void hp_estimator_free(hp_estimator* estimator);
-HP_API hp_status hp_estimator_set_units(hp_estimator* estimator, hp_units units);
+/* units: one of the hp_units codes, passed as int (an out-of-range value from an FFI is an
+ * error code here, not undefined behaviour). */
+HP_API hp_status hp_estimator_set_units(hp_estimator* estimator, int units);
 HP_API hp_status hp_estimator_reset(hp_estimator* estimator);
 /* One touch frame: writes hp_model_num_dofs() values to pose (capacity pose_capacity).
  * info may be NULL. No heap allocation after hp_estimator_create. */

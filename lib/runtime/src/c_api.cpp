@@ -135,7 +135,7 @@ HP_API hp_status hp_estimator_create(const hp_model* model, hp_estimator** out) 
 
 HP_API void hp_estimator_free(hp_estimator* estimator) { delete estimator; }
 
-HP_API hp_status hp_estimator_set_units(hp_estimator* estimator, hp_units units) {
+HP_API hp_status hp_estimator_set_units(hp_estimator* estimator, int units) {
   if (estimator == nullptr) return SetError(HP_ERR_ARGUMENT, "hp_estimator_set_units: null estimator");
   if (units != HP_UNITS_INCHES && units != HP_UNITS_PIXELS && units != HP_UNITS_NORMALIZED)
     return SetError(HP_ERR_ARGUMENT, "hp_estimator_set_units: expected HP_UNITS_INCHES, _PIXELS or _NORMALIZED");

@@ -236,6 +236,19 @@ EstimationModel::EstimationModel(EstimationModelData data) : data_(std::move(dat
   if (data_.coefficients.rows() != n || data_.coefficients.cols() != NumFeatures(data_.degree))
     throw RuntimeError(Status::kFormat, "estimation model: coefficient matrix does not fit the DOFs and encoding");
   tree_ = KdTree(data_.database);
+  // point = basis^T (mapped - space_mean) (identity and 0 for the full database).
+  Eigen::MatrixXd to_point = Eigen::MatrixXd::Identity(n, n);
+  Eigen::VectorXd point_offset = Eigen::VectorXd::Zero(n);
+  if (data_.basis.size() != 0) {
+    to_point = data_.basis.transpose();
+    point_offset = -(to_point * data_.space_mean);
+  }
+  const Eigen::MatrixXd to_rotated = tree_.rotation_t() * to_point;
+  labelling_map_ = to_rotated * data_.space_scale.asDiagonal() * data_.coefficients;
+  labelling_wrap_map_.resize(to_rotated.rows(), static_cast<Eigen::Index>(wrap_dofs_.size()));
+  for (std::size_t j = 0; j < wrap_dofs_.size(); ++j)
+    labelling_wrap_map_.col(static_cast<Eigen::Index>(j)) = to_rotated.col(wrap_dofs_[j]);
+  labelling_offset_ = tree_.rotation_t() * point_offset - tree_.rotated_mean();
 }
 
 std::shared_ptr<const EstimationModel> EstimationModel::Load(const std::string& path) {

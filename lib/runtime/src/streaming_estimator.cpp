@@ -1,5 +1,6 @@
 #include "handpose/runtime/streaming_estimator.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdarg>
 #include <cstdio>
@@ -49,11 +50,10 @@ const AssignmentTable& Assignments() {
 
 StreamingEstimator::StreamingEstimator(std::shared_ptr<const EstimationModel> model) : model_(std::move(model)) {
   if (!model_) throw RuntimeError(Status::kInvalidArgument, "streaming estimator: null model");
-  const int n = model_->num_dofs();
-  candidates_.resize(n, 120);
-  mapped_.resize(n);
-  point_.resize(model_->space_dim());
+  phi_.resize(model_->num_features(), 120);
+  wrap_correction_.resize(static_cast<Eigen::Index>(model_->wrap_dofs().size()), 120);
   scratch_.resize(model_->space_dim());
+  rotated_.resize(model_->space_dim(), 120);
   Assignments();  // built once here, not in the first frame
   Reset();
 }
@@ -73,8 +73,8 @@ Status StreamingEstimator::Fail(Status status, const char* format, ...) {
   return status;
 }
 
-void StreamingEstimator::EvaluateRelative(const double (&pos)[kFingers][2], std::uint8_t mask, double* origin,
-                                          double* relative) {
+void StreamingEstimator::Features(const double (&pos)[kFingers][2], std::uint8_t mask, double* origin,
+                                  double* phi) const {
   const EstimationModelData& d = model_->data();
   // Leftmost contact: smallest x, ties smaller y, then lower finger (touch.cpp's rule).
   int o = -1;
@@ -91,25 +91,35 @@ void StreamingEstimator::EvaluateRelative(const double (&pos)[kFingers][2], std:
     u[2 * f + 1] = down ? pos[f][1] - origin[1] : d.lifted_value_in;
     u[10 + f] = down ? 1.0 : 0.0;
   }
+  ExpandFeatures(d.degree, u, phi);
+}
+
+void StreamingEstimator::EvaluateRelative(const double (&pos)[kFingers][2], std::uint8_t mask, double* origin,
+                                          double* relative) {
   alignas(32) double buffer[kMaxFeatures];
-  ExpandFeatures(d.degree, u, buffer);
+  Features(pos, mask, origin, buffer);
   const Eigen::Map<const Eigen::VectorXd> phi(buffer, model_->num_features());
   Eigen::Map<Eigen::VectorXd> q(relative, model_->num_dofs());
-  q.noalias() = d.coefficients * phi;
+  q.noalias() = model_->data().coefficients * phi;
   for (int w : model_->wrap_dofs()) q[w] = WrapAngleRad(q[w]);
 }
 
-void StreamingEstimator::MapToSpace(const double* relative, double* point) {
-  const EstimationModelData& d = model_->data();
-  const Eigen::Map<const Eigen::VectorXd> q(relative, model_->num_dofs());
-  mapped_ = q.cwiseProduct(d.space_scale);
-  for (int w : model_->wrap_dofs()) mapped_[w] = d.space_center[w] + WrapAngleRad(q[w] - d.space_center[w]);
-  Eigen::Map<Eigen::VectorXd> p(point, model_->space_dim());
-  if (d.basis.size() == 0) {
-    p = mapped_;
-  } else {
-    mapped_ -= d.space_mean;
-    p.noalias() = d.basis.transpose() * mapped_;
+void StreamingEstimator::MapAssignments(int k) {
+  // In blocks of features x assignments small enough that Eigen's GEMM packs them on the
+  // stack (alloca below EIGEN_STACK_ALLOCATION_LIMIT): no heap allocation per frame.
+  constexpr Eigen::Index kFeatureBlock = 64, kAssignmentBlock = 32;
+  const Eigen::MatrixXd& map = model_->labelling_map();
+  const Eigen::Index features = map.cols();
+  for (Eigen::Index a0 = 0; a0 < k; a0 += kAssignmentBlock) {
+    const Eigen::Index na = std::min<Eigen::Index>(kAssignmentBlock, k - a0);
+    auto out = rotated_.middleCols(a0, na);
+    out.colwise() = model_->labelling_offset();
+    if (model_->labelling_wrap_map().cols() > 0)
+      out.noalias() += model_->labelling_wrap_map() * wrap_correction_.middleCols(a0, na);
+    for (Eigen::Index f0 = 0; f0 < features; f0 += kFeatureBlock) {
+      const Eigen::Index nf = std::min(kFeatureBlock, features - f0);
+      out.noalias() += map.middleCols(f0, nf) * phi_.block(f0, a0, nf, na);
+    }
   }
 }
 
@@ -181,26 +191,53 @@ Status StreamingEstimator::Update(const Contact* contacts, int n, double* pose, 
   } else {
     const AssignmentTable& table = Assignments();
     const int k = table.counts[n];
-    // The two best scores: the second bounds every search, so the winner (first strictly
-    // smaller score, as lib/estimation) and the margin are both exact.
+    const KdTree& tree = model_->tree();
+    // Every assignment's database-space point first, all in one product (linear in the
+    // features but for the wrapping DOFs' corrections), then an upper bound on its nearest
+    // distance (its KD leaf): searching in increasing bound order makes the second-best
+    // score, which bounds every later search, tight after a few candidates. The result is
+    // order-independent: the winner is the smallest score, ties to the lexicographically
+    // first assignment (as lib/estimation), and the margin uses the exact second-smallest.
+    const EstimationModelData& d = model_->data();
+    const std::vector<int>& wraps = model_->wrap_dofs();
+    for (int a = 0; a < k; ++a) {
+      double* phi = phi_.col(a).data();
+      Features(pos, apply(table.lists[n][a]), origin, phi);
+      const Eigen::Map<const Eigen::VectorXd> features(phi, model_->num_features());
+      for (std::size_t j = 0; j < wraps.size(); ++j) {
+        const int w = wraps[j];
+        const double raw = d.coefficients.row(w).dot(features);
+        const double mapped = d.space_center[w] + WrapAngleRad(WrapAngleRad(raw) - d.space_center[w]);
+        wrap_correction_(static_cast<Eigen::Index>(j), a) = mapped - d.space_scale[w] * raw;
+      }
+    }
+    MapAssignments(k);
+    for (int a = 0; a < k; ++a) {
+      order_[a] = a;
+      descent_bound_[a] = tree.DescentBound(rotated_.col(a).data());
+    }
+    std::sort(order_.begin(), order_.begin() + k, [&](int x, int y) {
+      return descent_bound_[x] < descent_bound_[y] || (descent_bound_[x] == descent_bound_[y] && x < y);
+    });
     double best = std::numeric_limits<double>::infinity(), second = best;
     int best_a = 0;
-    for (int a = 0; a < k; ++a) {
-      EvaluateRelative(pos, apply(table.lists[n][a]), origin, candidates_.col(a).data());
-      MapToSpace(candidates_.col(a).data(), point_.data());
+    for (int i = 0; i < k; ++i) {
+      const int a = order_[i];
+      // "<= second": an assignment tying the best must still be seen for the tie rule.
+      const double bound = std::nextafter(second, std::numeric_limits<double>::infinity());
       double d = 0;
-      if (model_->tree().Nearest(point_.data(), second, &d, scratch_.data()) < 0) continue;
-      if (d < best) {
+      if (tree.NearestRotated(rotated_.col(a).data(), bound, &d, scratch_.data()) < 0) continue;
+      if (d < best || (d == best && a < best_a)) {
         second = best;
         best = d;
         best_a = a;
       } else {
-        second = d;
+        second = std::min(second, d);
       }
     }
     candidates = k;
     assignment = table.lists[n][best_a];
-    Eigen::Map<Eigen::VectorXd>(pose, model_->num_dofs()) = candidates_.col(best_a);
+    EvaluateRelative(pos, apply(assignment), origin, pose);
     num_labels_ = 0;
     for (int c = 0; c < n; ++c)
       if (contacts[c].id >= 0) {

@@ -79,12 +79,21 @@ class EstimationModel {
   int root_ty() const { return root_ty_; }
   const KdTree& tree() const { return tree_; }
   const std::vector<int>& wrap_dofs() const { return wrap_dofs_; }
+  // Labelling in the KD-tree's frame, linear in the features phi: a pose's rotated database
+  // point is labelling_map() * phi + labelling_wrap_map() * c + labelling_offset(), c_j the
+  // wrap correction of wrap_dofs()[j] (its unwrapped-around-the-centre value minus
+  // space_scale * its raw value). Lets all assignments of a frame be mapped in one product.
+  const Eigen::MatrixXd& labelling_map() const { return labelling_map_; }
+  const Eigen::MatrixXd& labelling_wrap_map() const { return labelling_wrap_map_; }
+  const Eigen::VectorXd& labelling_offset() const { return labelling_offset_; }
 
  private:
   EstimationModelData data_;
   KdTree tree_;
   int root_tx_ = -1, root_ty_ = -1;
   std::vector<int> wrap_dofs_;
+  Eigen::MatrixXd labelling_map_, labelling_wrap_map_;
+  Eigen::VectorXd labelling_offset_;
 };
 
 }  // namespace handpose::runtime

@@ -53,7 +53,8 @@ class StreamingEstimator {
  private:
   Status Fail(Status status, const char* format, ...);
   void EvaluateRelative(const double (&pos)[kFingers][2], std::uint8_t mask, double* origin, double* relative);
-  void MapToSpace(const double* relative, double* point);
+  void Features(const double (&pos)[kFingers][2], std::uint8_t mask, double* origin, double* phi) const;
+  void MapAssignments(int num_assignments);
 
   std::shared_ptr<const EstimationModel> model_;
   InputUnits units_ = InputUnits::kInches;
@@ -62,8 +63,12 @@ class StreamingEstimator {
   int num_labels_ = 0;
   int frames_since_relabel_ = 0;
   double confidence_ = 0.0, label_distance_sq_ = 0.0;
-  Eigen::MatrixXd candidates_;   // n_dof x 120 relative poses
-  Eigen::VectorXd mapped_, point_, scratch_;
+  Eigen::MatrixXd phi_;              // features x 120: every assignment's phi(u)
+  Eigen::MatrixXd wrap_correction_;  // wrapping DOFs x 120
+  Eigen::MatrixXd rotated_;      // space_dim x 120: the poses in the KD-tree's frame
+  std::array<double, 120> descent_bound_{};
+  std::array<int, 120> order_{};
+  Eigen::VectorXd scratch_;
   char error_[256] = {};
 };
 
