@@ -1,45 +1,69 @@
-// Streaming-estimation and streaming-prediction latency of lib/runtime on one core. Goal: p99 < 100 us per frame
-// with 2-5 contacts, labelling events included (a new contact id every `relabel_every`
-// frames). The model is a quadratic/cubic encoding trained by lib/estimation on a synthetic
-// session of 7,200 frames (the size of the thesis's training set), exported full or
-// PCA-reduced. Google Benchmark reports the mean; the p50/p99/max over single frames (thread
-// CPU time, so that preemption on a shared machine does not count) and the runtime file
-// size are reported as counters.
+// Streaming-estimation and streaming-prediction latency of lib/runtime on one core.
+// Estimation (goal p99 < 100 us per frame, 2-5 contacts, labelling events included): a
+// simulated estimation experiment (lib/synth, scale 0.25) is synchronised by lib/sync; the
+// quadratic / cubic encoding is trained on its training session and exported full or
+// PCA-reduced; the test session's touch frames with 2-5 contacts are replayed in order with
+// the device's contact ids, so labelling runs exactly where a new contact appears in the data
+// ("replay"). "every_frame" forces a relabel in every frame (the worst case: every contact new).
+// Google Benchmark reports the mean; p50/p99/max over single frames (thread CPU time, so that
+// preemption on a shared machine does not count), the relabel share, the relabel frames'
+// own p50/p99 and the runtime file size are counters.
 // Prediction (goal p99 < 200 us per frame): gaze (3 channels) and vr-combined (27) networks
 // at the default sizes of configs/train (LSTM 64, dense 64 -> 32 -> 6 classes, L = 50) with
 // random weights (latency and file size depend only on the shapes), windowed (50 LSTM steps
 // per frame, the trained model) and streaming (one step).
-#include <random>
+#include <unistd.h>
+
 #include <algorithm>
 #include <ctime>
+#include <filesystem>
+#include <map>
+#include <random>
 
 #include <benchmark/benchmark.h>
 
-#include "estimation/synthetic_session.hpp"
+#include "handpose/estimation/model_file.hpp"
+#include "handpose/estimation/session_file.hpp"
 #include "handpose/export/estimation_export.hpp"
 #include "handpose/runtime/streaming_estimator.hpp"
 #include "handpose/runtime/streaming_predictor.hpp"
+#include "handpose/sync/session_sync.hpp"
+#include "handpose/synth/estimation.hpp"
 
 namespace {
 
 using namespace handpose;
 
 struct Setup {
-  estimation::TrainingSet test;
+  std::vector<std::vector<runtime::Contact>> replay;  // the test session's frames, 2-5 contacts
   std::map<std::string, runtime::EstimationModelData> models;
 };
 
 const Setup& GetSetup() {
   static const Setup setup = [] {
     Setup s;
-    const auto hand = estimation::test::LoadHand(HANDPOSE_SOURCE_DIR);
-    estimation::test::SyntheticOptions o;
-    o.trials = 120;
-    o.frames_per_trial = 60;
-    const auto train = estimation::test::MakeSyntheticSession(hand, o);
-    o.seed = 5;
-    o.trials = 20;
-    s.test = estimation::test::MakeSyntheticSession(hand, o);
+    const auto dir = std::filesystem::temp_directory_path() / ("handpose_bench_runtime_" + std::to_string(getpid()));
+    synth::EstimationOptions o;
+    o.scale = 0.25;
+    o.seed = 3;
+    Provenance provenance;
+    provenance.tool = "bench_runtime";
+    synth::SimulateEstimation(o, dir, provenance);
+    const auto sync = [&](const std::string& name) {
+      const auto descriptor = sync::ReadSessionDescriptor(dir / name);
+      return std::make_pair(descriptor, sync::SynchronizeSession(descriptor, sync::SyncOptions{}));
+    };
+    const auto [train_descriptor, train_sync] = sync("train");
+    sync::WriteSyncedSession(dir / "train.h5", train_descriptor, train_sync, provenance);
+    const estimation::TrainingSet train = estimation::ReadSession(dir / "train.h5");
+    const sync::SyncResult test = sync("test").second;
+    for (Eigen::Index r = 0; r < test.contact.rows(); ++r) {
+      std::vector<runtime::Contact> f;
+      for (int k = 0; k < 5; ++k)
+        if (test.contact(r, k)) f.push_back({test.contact_id(r, k), test.touch_in(r, 2 * k), test.touch_in(r, 2 * k + 1)});
+      if (f.size() >= 2) s.replay.push_back(f);
+    }
+    std::filesystem::remove_all(dir);
     for (auto enc : {estimation::Encoding::kQuadratic, estimation::Encoding::kCubic}) {
       estimation::EncoderFitOptions fit;
       fit.encoding = enc;
@@ -54,22 +78,26 @@ const Setup& GetSetup() {
   return setup;
 }
 
-void Stream(benchmark::State& state, const std::string& model_name, int relabel_every) {
+double Percentile(std::vector<double> v, double q) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())))];
+}
+
+// every_frame: contact ids renewed in every frame, so every frame relabels.
+void Stream(benchmark::State& state, const std::string& model_name, bool every_frame) {
   const Setup& s = GetSetup();
   const auto& data = s.models.at(model_name);
   auto model = std::make_shared<const runtime::EstimationModel>(data);
   runtime::StreamingEstimator est(model);
-  // Frames with 2..5 contacts; ids renewed every `relabel_every` frames.
-  std::vector<std::vector<runtime::Contact>> frames;
-  for (int i = 0; i < s.test.size(); ++i) {
-    std::vector<runtime::Contact> f;
-    for (int k = 0; k < 5; ++k)
-      if (s.test.touches[i].down(k))
-        f.push_back({(i / relabel_every) * 10 + k, s.test.touches[i].position_in(k, 0), s.test.touches[i].position_in(k, 1)});
-    if (f.size() >= 2) frames.push_back(f);
-  }
+  std::vector<std::vector<runtime::Contact>> frames = s.replay;
+  if (every_frame)
+    for (std::size_t i = 0; i < frames.size(); ++i)
+      for (std::size_t c = 0; c < frames[i].size(); ++c) frames[i][c].id = static_cast<std::int64_t>(10 * i + c);
   std::vector<double> pose(static_cast<std::size_t>(model->num_dofs()));
   std::vector<double> times_us, relabel_us;
+  times_us.reserve(1 << 20);
+  relabel_us.reserve(1 << 20);
   std::size_t i = 0;
   runtime::FrameInfo info;
   for (auto _ : state) {
@@ -83,28 +111,23 @@ void Stream(benchmark::State& state, const std::string& model_name, int relabel_
     times_us.push_back(us);
     if (info.relabelled) relabel_us.push_back(us);
   }
-  auto pct = [](std::vector<double> v, double q) {
-    if (v.empty()) return 0.0;
-    std::sort(v.begin(), v.end());
-    return v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())))];
-  };
-  state.counters["p50_us"] = pct(times_us, 0.50);
-  state.counters["p99_us"] = pct(times_us, 0.99);
-  state.counters["max_us"] = pct(times_us, 1.0);
+  state.counters["p50_us"] = Percentile(times_us, 0.50);
+  state.counters["p99_us"] = Percentile(times_us, 0.99);
+  state.counters["max_us"] = Percentile(times_us, 1.0);
   state.counters["relabel_frac"] = static_cast<double>(relabel_us.size()) / std::max<std::size_t>(1, times_us.size());
-  state.counters["relabel_p50_us"] = pct(relabel_us, 0.50);
-  state.counters["relabel_p99_us"] = pct(relabel_us, 0.99);
+  state.counters["relabel_p50_us"] = Percentile(relabel_us, 0.50);
+  state.counters["relabel_p99_us"] = Percentile(relabel_us, 0.99);
   state.counters["file_kB"] = static_cast<double>(runtime::Serialize(data.ToFile()).size()) / 1000.0;
   state.counters["db_poses"] = static_cast<double>(data.database.cols());
+  state.counters["frames"] = static_cast<double>(frames.size());
 }
 
-void BM_StreamQuadratic(benchmark::State& s) { Stream(s, "quadratic", static_cast<int>(s.range(0))); }
-void BM_StreamQuadraticPca12(benchmark::State& s) { Stream(s, "quadratic_pca12", static_cast<int>(s.range(0))); }
-void BM_StreamCubic(benchmark::State& s) { Stream(s, "cubic", static_cast<int>(s.range(0))); }
-// 1: a labelling event every frame (worst case); 30: one per second at 30 Hz touch input.
-BENCHMARK(BM_StreamQuadratic)->Arg(1)->Arg(30)->Arg(1000000);
-BENCHMARK(BM_StreamQuadraticPca12)->Arg(1)->Arg(30);
-BENCHMARK(BM_StreamCubic)->Arg(1)->Arg(30);
+void BM_StreamQuadratic(benchmark::State& s) { Stream(s, "quadratic", s.range(0) != 0); }
+void BM_StreamQuadraticPca12(benchmark::State& s) { Stream(s, "quadratic_pca12", s.range(0) != 0); }
+void BM_StreamCubic(benchmark::State& s) { Stream(s, "cubic", s.range(0) != 0); }
+BENCHMARK(BM_StreamQuadratic)->ArgName("every_frame")->Arg(0)->Arg(1);
+BENCHMARK(BM_StreamQuadraticPca12)->ArgName("every_frame")->Arg(0)->Arg(1);
+BENCHMARK(BM_StreamCubic)->ArgName("every_frame")->Arg(0)->Arg(1);
 
 runtime::GraspModelData DefaultSizeGraspModel(int channels, bool gaze) {
   std::mt19937_64 rng(17);
@@ -156,15 +179,10 @@ void Predict(benchmark::State& state, int channels, bool gaze, runtime::Predicti
     benchmark::DoNotOptimize(like.data());
     times_us.push_back(static_cast<double>(t1.tv_sec - t0.tv_sec) * 1e6 + static_cast<double>(t1.tv_nsec - t0.tv_nsec) * 1e-3);
   }
-  auto pct = [](std::vector<double> v, double q) {
-    if (v.empty()) return 0.0;
-    std::sort(v.begin(), v.end());
-    return v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())))];
-  };
   // The first L frames of a trial run shorter windows; the percentiles include them (one trial here).
-  state.counters["p50_us"] = pct(times_us, 0.50);
-  state.counters["p99_us"] = pct(times_us, 0.99);
-  state.counters["max_us"] = pct(times_us, 1.0);
+  state.counters["p50_us"] = Percentile(times_us, 0.50);
+  state.counters["p99_us"] = Percentile(times_us, 0.99);
+  state.counters["max_us"] = Percentile(times_us, 1.0);
   state.counters["file_kB"] = static_cast<double>(runtime::Serialize(data.ToFile()).size()) / 1000.0;
 }
 
