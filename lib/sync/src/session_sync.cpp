@@ -549,7 +549,14 @@ SyncResult SynchronizeSession(const SessionDescriptor& d, const SyncOptions& o) 
       }
       return kept;
     };
+    std::vector<int> previous_labels;
     for (int round = 0; round < o.trajectory_rounds; ++round) {
+      std::vector<TrajectorySample> samples = label_samples();
+      std::vector<int> labels;
+      for (const auto& smp : samples) labels.push_back(smp.finger);
+      // Same labels as the last fit: refitting would return the same clock.
+      if (round > 0 && labels == previous_labels) break;
+      previous_labels = labels;
       // Paths in the plane coordinates of the current T (x, y); the fit's 2-D map is
       // then a correction of the current in-plane pose.
       FingertipPaths paths;
@@ -570,7 +577,6 @@ SyncResult SynchronizeSession(const SessionDescriptor& d, const SyncOptions& o) 
       TrajectoryFitOptions to = o.trajectory;
       to.fit_drift = to.fit_drift && d.sync.fit_drift;
       to.drift_prior_ppm = o.events.drift_prior_ppm;
-      std::vector<TrajectorySample> samples = label_samples();
       TrajectoryFit tf = FitClockToTrajectories(paths, samples, r.clock.offset_s, r.clock.drift_ppm, 0.0,
                                                 Eigen::Vector2d::Zero(), to);
       if (tf.ok && r.events.ok && !samples.empty()) {

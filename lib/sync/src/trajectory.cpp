@@ -119,7 +119,7 @@ TrajectoryFit FitClockToTrajectories(const FingertipPaths& paths, const std::vec
     return true;
   };
   std::vector<Eval> ev(samples.size());
-  std::vector<char> excluded(samples.size(), 0);
+  std::vector<char> excluded(samples.size(), 0), have_velocity(samples.size(), 0);
   auto evaluate = [&](const Eigen::VectorXd& q) {
     const double c = std::cos(q[2]), s = std::sin(q[2]);
     Eigen::Matrix2d rot;
@@ -131,8 +131,17 @@ TrajectoryFit FitClockToTrajectories(const FingertipPaths& paths, const std::vec
       if (smp.finger < 0 || smp.finger > 4 || excluded[k]) continue;
       const double tau = q[0] + (1.0 + q[1] * 1e-6) * smp.touch_time_s;
       Eigen::Vector2d pos;
-      if (!InterpolatePath(paths, smp.finger, tau, &pos, nullptr) || !PathChordVelocity(paths, smp.finger, tau, o.velocity_reach_frames, &e.v))
-        continue;
+      if (!InterpolatePath(paths, smp.finger, tau, &pos, nullptr)) continue;
+      // The velocity (the Jacobian's instrument) is taken once, at the starting clock:
+      // the clock moves by far less than its 150 ms span, and a fixed instrument keeps
+      // the iterations cheap and the fixed point unchanged.
+      if (!have_velocity[k]) {
+        if (!PathChordVelocity(paths, smp.finger, tau, o.velocity_reach_frames, &e.v)) {
+          excluded[k] = 1;
+          continue;
+        }
+        have_velocity[k] = 1;
+      }
       e.r = rot * smp.xy_cm + q.segment<2>(3 + 2 * group[static_cast<std::size_t>(smp.finger)]) - pos;
       const int sc = seg_col[static_cast<std::size_t>(smp.finger)];
       if (sc >= 0) {
@@ -166,7 +175,10 @@ TrajectoryFit FitClockToTrajectories(const FingertipPaths& paths, const std::vec
     drot << -s, -c, c, -s;
     h.setZero();
     g.setZero();
-    Eigen::Matrix<double, 2, Eigen::Dynamic> j(2, np);
+    // A sample's Jacobian has at most 8 non-zero columns (clock 2, rotation, its finger's
+    // translation 2 and segment offset 3): accumulate the compact block, not np x np.
+    Eigen::Matrix<double, 2, 8> j;
+    std::array<int, 8> idx{};
     for (std::size_t k = 0; k < samples.size(); ++k) {
       const Eval& e = ev[k];
       if (!e.ok) continue;
@@ -175,12 +187,22 @@ TrajectoryFit FitClockToTrajectories(const FingertipPaths& paths, const std::vec
       j.col(1) = -e.v * 1e-6 * samples[k].touch_time_s;
       j.col(2) = drot * samples[k].xy_cm;
       const int col = 3 + 2 * group[static_cast<std::size_t>(samples[k].finger)];
-      j(0, col) = 1.0;
-      j(1, col + 1) = 1.0;
-      if (const int sc = seg_col[static_cast<std::size_t>(samples[k].finger)]; sc >= 0) j.middleCols<3>(sc) = -e.l;
+      j(0, 3) = 1.0;
+      j(1, 4) = 1.0;
+      idx = {0, 1, 2, col, col + 1, -1, -1, -1};
+      int m = 5;
+      if (const int sc = seg_col[static_cast<std::size_t>(samples[k].finger)]; sc >= 0) {
+        j.middleCols<3>(5) = -e.l;
+        idx[5] = sc, idx[6] = sc + 1, idx[7] = sc + 2;
+        m = 8;
+      }
       const double w = weight(e);
-      h.noalias() += w * j.transpose() * j;
-      g.noalias() += w * j.transpose() * e.r;
+      const Eigen::Matrix<double, 8, 8> jtj = w * j.transpose() * j;
+      const Eigen::Matrix<double, 8, 1> jtr = w * j.transpose() * e.r;
+      for (int a = 0; a < m; ++a) {
+        g[idx[static_cast<std::size_t>(a)]] += jtr[a];
+        for (int b = 0; b < m; ++b) h(idx[static_cast<std::size_t>(a)], idx[static_cast<std::size_t>(b)]) += jtj(a, b);
+      }
     }
     if (o.fit_drift && o.drift_prior_ppm > 0) {
       h(1, 1) += lambda;
