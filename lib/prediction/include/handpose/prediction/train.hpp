@@ -87,7 +87,10 @@ struct PredictOptions {
   bool streaming = false;  // LSTM state carried across a trial's frames (reset at its start)
   int threads = 1;
   std::filesystem::path feature_cache;  // "" = the model folder's features.h5
-  int batch_size = 256;
+  // Frames per forward pass. Larger batches gain nothing on CPU and, for the image networks,
+  // allocate ~130 MB of fresh activations per layer at 256 frames, which page faults made
+  // slower than training itself (measured; docs/prediction.md).
+  int batch_size = 32;
 };
 // N×C likelihoods (softmax), rows in the order of `samples`. Class names must match the model's.
 Eigen::MatrixXf Predict(const TrainedModel& model, const io::GraspSamples& samples,
