@@ -56,6 +56,7 @@ struct Case {
   std::string name;
   NetworkKind kind;
   bool torchscript;
+  bool frozen_small = false;  // the main job's setting: small CNN pre-trained, then frozen and cached
 };
 
 struct Trained {
@@ -83,6 +84,10 @@ Trained Train(const Case& c, const testing::TempDir& tmp) {
   cfg.batch_size = 8;
   cfg.epochs = 3;
   cfg.learning_rate = 0.05;
+  if (c.frozen_small) {
+    cfg.backbone_training = "frozen";
+    cfg.pretrain_epochs = 1;
+  }
   if (c.torchscript) {
     cfg.backbone = "torchscript";
     cfg.backbone_weights = (ScriptDir() / "vgg_tiny.pt").string();
@@ -176,6 +181,7 @@ TEST_P(OnnxImage, OnnxRuntimeMatchesLibtorch) {
 INSTANTIATE_TEST_SUITE_P(Networks, OnnxImage,
                          ::testing::Values(Case{"hand_small", NetworkKind::kHand, false},
                                            Case{"combined_small", NetworkKind::kCombined, false},
+                                           Case{"combined_small_frozen", NetworkKind::kCombined, false, true},
                                            Case{"hand_vgg_torchscript", NetworkKind::kHand, true}),
                          [](const auto& info) { return info.param.name; });
 
