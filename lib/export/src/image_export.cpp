@@ -6,7 +6,6 @@
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 #include <nlohmann/json.hpp>
-#include <onnx/checker.h>
 #include <torch/script.h>
 #include <torch/torch.h>
 
@@ -434,15 +433,7 @@ OnnxReport WriteOnnxImageNetwork(const ImageNetworkWeights& w, const fs::path& p
     }
   }
   AddIntAttr(AddNode(g, "Softmax", {a}, {"likelihoods"}), "axis", -1);
-  try {
-    onnx::checker::check_model(m);
-  } catch (const std::exception& e) {
-    throw Error(std::string("ONNX checker rejected the image network graph: ") + e.what());
-  }
-  std::string bytes;
-  if (!m.SerializeToString(&bytes)) throw Error("ONNX: cannot serialise the model");
-  WriteFileAtomic(path, bytes);
-  return {kOnnxOpset, m.ir_version(), static_cast<std::int64_t>(bytes.size())};
+  return onnx_graph::CheckAndWrite(m, "image network", path);
 }
 
 }  // namespace handpose::exporter

@@ -4,10 +4,8 @@
 
 #include <numbers>
 
-#include <onnx/checker.h>
 #include <onnx/onnx_pb.h>
 
-#include "handpose/core/atomic_file.hpp"
 #include "handpose/core/error.hpp"
 #include "handpose/core/provenance.hpp"
 #include "handpose/core/units.hpp"
@@ -126,15 +124,7 @@ OnnxReport WriteOnnxEncoder(const estimation::EstimationModel& model, const std:
   AddNode(g, "MatMul", {"origin_in", "origin_to_pose"}, {"origin_cm"});
   AddNode(g, "Add", {"relative", "origin_cm"}, {"pose"});
 
-  try {
-    onnx::checker::check_model(m);
-  } catch (const std::exception& e) {
-    throw Error(std::string("ONNX checker rejected the encoder graph: ") + e.what());
-  }
-  std::string bytes;
-  if (!m.SerializeToString(&bytes)) throw Error("ONNX: cannot serialise the model");
-  WriteFileAtomic(path, bytes);
-  return {kOnnxOpset, m.ir_version(), static_cast<std::int64_t>(bytes.size())};
+  return onnx_graph::CheckAndWrite(m, "encoder", path);
 }
 
 OnnxReport WriteOnnxGrasp(const prediction::SequenceNetworkWeights& w, const std::filesystem::path& path) {
@@ -215,15 +205,7 @@ OnnxReport WriteOnnxGrasp(const prediction::SequenceNetworkWeights& w, const std
     AddIntAttr(AddNode(g, "Softmax", {a}, {which == "step" ? "step_likelihoods" : "likelihoods"}), "axis", -1);
   }
 
-  try {
-    onnx::checker::check_model(m);
-  } catch (const std::exception& e) {
-    throw Error(std::string("ONNX checker rejected the grasp network graph: ") + e.what());
-  }
-  std::string bytes;
-  if (!m.SerializeToString(&bytes)) throw Error("ONNX: cannot serialise the model");
-  WriteFileAtomic(path, bytes);
-  return {kOnnxOpset, m.ir_version(), static_cast<std::int64_t>(bytes.size())};
+  return onnx_graph::CheckAndWrite(m, "grasp network", path);
 }
 
 }  // namespace handpose::exporter

@@ -2,7 +2,9 @@
 #include "onnx_graph.hpp"
 
 #include <fmt/format.h>
+#include <onnx/checker.h>
 
+#include "handpose/core/atomic_file.hpp"
 #include "handpose/core/error.hpp"
 
 namespace handpose::exporter::onnx_graph {
@@ -141,6 +143,18 @@ LstmBranch AddLstmBranch(onnx::GraphProto* g, const prediction::SequenceNetworkW
     c_parts.push_back(p + "Y_c");
   }
   return {input, h_parts, c_parts};
+}
+
+OnnxReport CheckAndWrite(const onnx::ModelProto& m, const std::string& what, const std::filesystem::path& path) {
+  try {
+    onnx::checker::check_model(m);
+  } catch (const std::exception& e) {
+    throw Error("ONNX checker rejected the " + what + " graph: " + e.what());
+  }
+  std::string bytes;
+  if (!m.SerializeToString(&bytes)) throw Error("ONNX: cannot serialise the model");
+  WriteFileAtomic(path, bytes);
+  return {kOnnxOpset, m.ir_version(), static_cast<std::int64_t>(bytes.size())};
 }
 
 }  // namespace handpose::exporter::onnx_graph

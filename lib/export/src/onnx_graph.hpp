@@ -3,11 +3,13 @@
 #pragma once
 
 #include <cstdint>
+#include <filesystem>
 #include <string>
 #include <vector>
 
 #include <onnx/onnx_pb.h>
 
+#include "handpose/export/onnx_export.hpp"
 #include "handpose/prediction/weights.hpp"
 
 namespace handpose::exporter::onnx_graph {
@@ -33,5 +35,9 @@ struct LstmBranch {
 };
 LstmBranch AddLstmBranch(onnx::GraphProto* g, const prediction::SequenceNetworkWeights& w, const std::string& x,
                          const std::string& h0, const std::string& c0);
+
+// Runs the ONNX checker (its complaint becomes an Error naming `what`), then writes the
+// serialised model atomically; every exporter ends this way.
+OnnxReport CheckAndWrite(const onnx::ModelProto& m, const std::string& what, const std::filesystem::path& path);
 
 }  // namespace handpose::exporter::onnx_graph
