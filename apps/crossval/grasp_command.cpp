@@ -202,6 +202,8 @@ std::vector<std::string> OwnArgv() {
 std::vector<std::string> ChildArgs(const std::vector<std::string>& argv, const std::vector<std::pair<std::string, std::string>>& set) {
   static const std::set<std::string> with_value = {"--fold", "--jobs", "--threads", "--report", "--cocluster-groups", "--groups", "--folds-file"};
   static const std::set<std::string> flags = {"--json", "--quiet"};
+  std::set<std::string> replaced;
+  for (const auto& kv : set) replaced.insert(kv.first);
   std::vector<std::string> out = {argv[0]};
   for (std::size_t i = 1; i < argv.size(); ++i) {
     const std::string& a = argv[i];
@@ -209,6 +211,11 @@ std::vector<std::string> ChildArgs(const std::vector<std::string>& argv, const s
     if (flags.count(a)) continue;
     if (with_value.count(key)) {
       if (key == a) ++i;  // "--fold 3": skip the value too
+      continue;
+    }
+    if (key == "--networks" && replaced.count(key)) {  // "--networks a,b" or "--networks a b"
+      if (key == a)
+        while (i + 1 < argv.size() && argv[i + 1].rfind("--", 0) != 0) ++i;
       continue;
     }
     out.push_back(a);
@@ -387,21 +394,35 @@ void Run(const GraspConfig& cfg, cli::RunContext& ctx) {
     eval::GraspReportOptions ro1 = ro;
     ro1.title = ro.title + " — first pass on all common grasps";
     ro1.thesis_table.clear();
-    const std::vector<eval::FoldOutput> first = RunAllFolds(cfg, ctx, samples, plan, stage1, stage1 / "folds.json", ro1, {{"--cocluster-groups", "0"}});
+    // Only the network whose confusion is co-clustered runs on the fine classes.
+    GraspConfig cfg1 = cfg;
+    cfg1.networks = {cfg.cocluster_network};
+    const std::vector<eval::FoldOutput> first =
+        RunAllFolds(cfg1, ctx, samples, plan, stage1, stage1 / "folds.json", ro1, {{"--cocluster-groups", "0"}, {"--networks", cfg.cocluster_network}});
     const json r1 = eval::WriteGraspReport(first, ro1, stage1 / "report");
-    const auto net = static_cast<std::size_t>(it - cfg.networks.begin());
+    // Co-clustered: confusion among the grasps on grasp frames (GraspConfusionCounts), so a
+    // network that often answers idle still says which grasps look alike.
     Eigen::MatrixXd counts = Eigen::MatrixXd::Zero(samples.num_classes(), samples.num_classes());
-    for (const auto& f : first) counts += eval::ConfusionCounts(f.test.label, eval::Argmax(f.likelihoods[net]), samples.num_classes());
+    for (const auto& f : first) {
+      const auto at = std::find(f.networks.begin(), f.networks.end(), cfg.cocluster_network);
+      if (at == f.networks.end()) throw Error(fmt::format("stage 1 fold {}: no '{}' predictions (delete {} to recompute)", f.name, cfg.cocluster_network, stage1.string()));
+      counts.bottomRightCorner(samples.num_classes() - 1, samples.num_classes() - 1) +=
+          eval::GraspConfusionCounts(f.test.label, f.likelihoods[static_cast<std::size_t>(at - f.networks.begin())]);
+    }
     // Fewer grasp classes left than groups asked for (small scales, dropped classes): one group per class at most.
     const int k = std::min(cfg.cocluster_groups, samples.num_classes() - 1);
     if (k < cfg.cocluster_groups)
       LogWarn("co-clustering: {} groups asked for, but only {} grasp classes remain; using {} groups", cfg.cocluster_groups,
               samples.num_classes() - 1, k);
     const eval::ClassGrouping grouping = eval::GroupClassesByConfusion(counts, samples.class_names, k, ctx.common().seed);
+    if (static_cast<int>(grouping.members.size()) < k)
+      LogWarn("co-clustering: {} groups asked for, {} found (k-means left a cluster of columns only)", k, grouping.members.size());
     eval::WriteGrouping(report_dir / "grouping.json", grouping);
     json g = json::array();
     for (std::size_t i = 0; i < grouping.members.size(); ++i) g.push_back({{"name", grouping.group_names[i]}, {"members", grouping.members[i]}});
-    ro.extra["cocluster_grouping"] = {{"network", cfg.cocluster_network}, {"k", k}, {"k_requested", cfg.cocluster_groups}, {"groups", g},
+    ro.extra["cocluster_grouping"] = {{"network", cfg.cocluster_network}, {"k", k}, {"k_requested", cfg.cocluster_groups},
+                                      {"k_found", grouping.members.size()}, {"groups", g},
+                                      {"confusion", "grasp frames, most likely grasp class (idle ignored)"},
                                       {"first_pass_mean_error", r1["results"][cfg.cocluster_network]["mean_error"]},
                                       {"first_pass_mean_grasp_error", r1["results"][cfg.cocluster_network]["mean_grasp_error"]},
                                       {"first_pass_classes", samples.num_classes()}};

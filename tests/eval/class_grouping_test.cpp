@@ -57,6 +57,20 @@ TEST(ClassGrouping, GroupsFromAPlantedConfusionAndRelabel) {
   ClassGrouping missing = g;
   missing.members[1].pop_back();
   EXPECT_THROW(ApplyGrouping(s, missing), InputError);
+
+  // A first pass that never ranks a grasp (all-zero grasp block), or a class without a
+  // row, is refused rather than grouped arbitrarily.
+  Eigen::MatrixXd idle_only = Eigen::MatrixXd::Zero(5, 5);
+  idle_only.col(0).setConstant(40);
+  EXPECT_THROW(GroupClassesByConfusion(idle_only, names, 2, 1), InputError);
+  Eigen::MatrixXd no_row = c;
+  no_row.row(3).setZero();
+  try {
+    GroupClassesByConfusion(no_row, names, 2, 1);
+    ADD_FAILURE() << "expected an InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("'c'"), std::string::npos) << e.what();
+  }
 }
 
 TEST(DropClassesOfFewGroups, DropsClassesOfOneSubjectOnly) {

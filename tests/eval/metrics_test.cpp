@@ -86,6 +86,27 @@ TEST(Metrics, Confusion) {
   EXPECT_TRUE(std::isnan(NormalizeRows(empty_row)(2, 0)));
 }
 
+TEST(Metrics, GraspConfusionIgnoresIdleFramesAndIdleLikelihood) {
+  // Four classes (idle, g1, g2, g3). Rows: true label; the idle column is the largest in
+  // frames 1 and 3, so ConfusionCounts would put them under idle; among the grasps the
+  // most likely one is counted instead. Frame 0 is idle and is not counted.
+  const std::vector<std::int32_t> labels = {0, 1, 1, 2, 3, 3};
+  Eigen::MatrixXf l(6, 4);
+  l << 0.7, 0.1, 0.1, 0.1,  //
+      0.6, 0.1, 0.3, 0.0,   // g1 -> g2 (idle ignored)
+      0.2, 0.5, 0.2, 0.1,   // g1 -> g1
+      0.5, 0.2, 0.2, 0.1,   // g2 -> g1 (tie of g1 and g2: the first)
+      0.1, 0.1, 0.1, 0.7,   // g3 -> g3
+      0.3, 0.0, 0.4, 0.3;   // g3 -> g2
+  Eigen::MatrixXd want(3, 3);
+  want << 1, 1, 0,  //
+      1, 0, 0,      //
+      0, 1, 1;
+  EXPECT_EQ(GraspConfusionCounts(labels, l), want);
+  EXPECT_THROW(GraspConfusionCounts(std::vector<std::int32_t>{0, 1}, l), Error);
+  EXPECT_THROW(GraspConfusionCounts(std::vector<std::int32_t>{0, 1, 1, 2, 3, 4}, l), Error);
+}
+
 TEST(Metrics, GraspInstancesAndTouchRows) {
   const Case c = HandCase();
   const auto g = GraspInstances(c.s);

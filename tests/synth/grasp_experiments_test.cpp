@@ -3,6 +3,7 @@
 // export, and the real binary's exit codes.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <map>
@@ -85,18 +86,30 @@ TEST(GraspStick, FiveLocationsSameGrasp) {
   for (std::size_t i = 0; i < cls.size(); ++i) EXPECT_NEAR(pt.data[3 * i], -24.0 + 12.0 * (cls[i] - 1), 4.0) << i;
 }
 
-TEST(GraspTasks, AllFourGroupsAndTaskDrivenGaze) {
+TEST(GraspTasks, VariantsAnnotatedFamiliesInTruthAndTaskDrivenGaze) {
   testing::TempDir dir;
   const auto r = Simulate(synth::GraspExperiment::kTasks, dir.path(), 0.02);
-  EXPECT_EQ(r.class_names, (std::vector<std::string>{"idle", "body", "top", "lying", "backhand"}));
+  // The labeller names the 39 fine variants (thesis §6.8.2); the families are truth only.
+  ASSERT_EQ(r.class_names.size(), 40u);
+  EXPECT_EQ(r.class_names[0], "idle");
   std::set<std::string> groups, variants;
   int on_grasp = 0, trials = 0, task_regions = 0;
   for (const auto& rec : r.recordings) {
     EXPECT_EQ(rec.objects.size(), 6u);  // six bottles in the scene
     const fs::path a = dir.path() / rec.name / "annotations.csv";
-    for (const auto& item : io::ReadGraspAnnotations(a, Names(r)).items) groups.insert(item.grasp_name);
-    for (const auto& row : ReadCsv(a)) variants.insert(row.at("variant"));
     io::H5Reader t(dir.path() / "truth" / (rec.name + ".h5"), synth::kGraspTruthFormat, 1);
+    const auto names = t.ReadStrings("classes/name"), family = t.ReadStrings("classes/group");
+    ASSERT_EQ(names.size(), 39u);
+    ASSERT_EQ(family.size(), 39u);
+    EXPECT_EQ(std::set<std::string>(family.begin(), family.end()), (std::set<std::string>{"body", "top", "lying", "backhand"}));
+    for (const auto& item : io::ReadGraspAnnotations(a, Names(r)).items) {
+      variants.insert(item.grasp_name);
+      const auto at = std::find(names.begin(), names.end(), item.grasp_name);
+      ASSERT_NE(at, names.end()) << item.grasp_name;
+      groups.insert(family[static_cast<std::size_t>(at - names.begin())]);
+    }
+    for (const auto& row : ReadCsv(a)) EXPECT_EQ(row.count("variant"), 0u);  // no family hint in the recording
+    EXPECT_EQ(testing::ReadText(dir.path() / rec.name / "recording.toml").find("grasp variant"), std::string::npos);
     for (int g : t.ReadVector<std::int32_t>("trials/gaze_on_grasp")) on_grasp += g, ++trials;
     for (const auto& region : t.ReadStrings("trials/gaze_region")) task_regions += region.rfind("task_", 0) == 0;
     const auto boxes = io::ReadObjectBoxes(dir.path() / rec.name / "boxes.csv");

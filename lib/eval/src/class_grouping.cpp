@@ -189,7 +189,16 @@ io::GraspSamples DropClassesOfFewGroups(const io::GraspSamples& s, const std::ve
 ClassGrouping GroupClassesByConfusion(const Eigen::MatrixXd& counts, const std::vector<std::string>& names, int k, std::uint64_t seed) {
   const auto c = static_cast<Eigen::Index>(names.size());
   if (counts.rows() != c || counts.cols() != c) throw Error(fmt::format("GroupClassesByConfusion: {} x {} matrix for {} classes", counts.rows(), counts.cols(), c));
-  const CoclusterResult r = SpectralCocluster(counts.bottomRightCorner(c - 1, c - 1), k, seed);
+  const Eigen::MatrixXd block = counts.bottomRightCorner(c - 1, c - 1);
+  // An empty block (a network that never ranks one grasp above another, or no grasp frames)
+  // carries no grouping; co-clustering it would return an arbitrary partition.
+  if (!(block.sum() > 0))
+    throw InputError::At("confusion matrix", "grasp block", "counts of grasp frames among the grasp classes", "all zero");
+  for (Eigen::Index i = 0; i < block.rows(); ++i)
+    if (!(block.row(i).sum() > 0))
+      throw InputError::At("confusion matrix", fmt::format("row of class '{}'", names[static_cast<std::size_t>(i + 1)]),
+                           "test frames of every grasp class to be grouped", "none");
+  const CoclusterResult r = SpectralCocluster(block, k, seed);
   // Renumber clusters by their first member class.
   std::map<int, int> order;
   for (const int label : r.row_labels)

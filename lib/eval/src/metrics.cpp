@@ -76,6 +76,22 @@ Eigen::MatrixXd ConfusionCounts(std::span<const std::int32_t> labels, std::span<
   return m;
 }
 
+Eigen::MatrixXd GraspConfusionCounts(std::span<const std::int32_t> labels, const Eigen::MatrixXf& likelihoods) {
+  const auto c = likelihoods.cols();
+  if (static_cast<std::size_t>(likelihoods.rows()) != labels.size())
+    throw Error(fmt::format("GraspConfusionCounts: {} labels but {} likelihood rows", labels.size(), likelihoods.rows()));
+  if (c < 2) throw Error(fmt::format("GraspConfusionCounts: {} classes; expected idle and at least one grasp", c));
+  Eigen::MatrixXd m = Eigen::MatrixXd::Zero(c - 1, c - 1);
+  for (std::size_t i = 0; i < labels.size(); ++i) {
+    if (labels[i] < 0 || labels[i] >= c) throw Error(fmt::format("GraspConfusionCounts: frame {}: class {} outside 0..{}", i, labels[i], c - 1));
+    if (labels[i] == 0) continue;
+    Eigen::Index best = 0;
+    likelihoods.row(static_cast<Eigen::Index>(i)).tail(c - 1).maxCoeff(&best);
+    m(labels[i] - 1, best) += 1;
+  }
+  return m;
+}
+
 Eigen::MatrixXd NormalizeRows(const Eigen::MatrixXd& counts) {
   Eigen::MatrixXd m = counts;
   for (Eigen::Index r = 0; r < m.rows(); ++r) {

@@ -188,10 +188,8 @@ int GraspParams::ClassIndex(const std::string& name) const {
 
 std::vector<std::string> GraspParams::AnnotatedClasses() const {
   std::vector<std::string> out;
-  for (const auto& c : classes) {
-    const std::string g = c.group.empty() ? c.name : c.group;
-    if (std::find(out.begin(), out.end(), g) == out.end()) out.push_back(g);
-  }
+  for (const auto& c : classes)
+    if (std::find(out.begin(), out.end(), c.name) == out.end()) out.push_back(c.name);
   return out;
 }
 
@@ -401,10 +399,13 @@ GraspParams LoadGraspParams(const std::filesystem::path& path) {
     c.gaze = s.Str("gaze", c.contact);
     c.group = s.Str("group", "");
     c.duration_scale = s.Num("duration_scale", 1.0);
+    c.preference = s.Num("preference", 1.0);
     s.Finish();
+    if (!(c.preference > 0)) throw ConfigError(fmt::format("{}: class {}: preference: expected > 0, got {}", file, c.name, c.preference));
     p.Hand(c.hand);
     p.Region(c.contact);
     p.Region(c.gaze);
+    if (p.ClassIndex(c.name) >= 0) throw ConfigError(fmt::format("{}: [[class]] '{}' is defined twice", file, c.name));
     p.classes.push_back(c);
   }
   for (Table& s : t.Tables("task")) {
@@ -421,8 +422,11 @@ GraspParams LoadGraspParams(const std::filesystem::path& path) {
     static const std::set<std::string> kGaze{"grasp", "between", "destination", "label"};
     if (!kTransports.count(tp.transport)) throw ConfigError(fmt::format("{}: task {}: unknown transport '{}'", file, tp.name, tp.transport));
     if (!kGaze.count(tp.gaze)) throw ConfigError(fmt::format("{}: task {}: unknown gaze '{}'", file, tp.name, tp.gaze));
-    for (const auto& v : tp.variants)
-      if (p.ClassIndex(v) < 0) throw ConfigError(fmt::format("{}: task {}: expected a [[class]] named '{}'", file, tp.name, v));
+    for (const auto& v : tp.variants) {
+      const bool is_group = std::any_of(p.classes.begin(), p.classes.end(), [&](const ClassParams& c) { return c.group == v; });
+      if (p.ClassIndex(v) < 0 && !is_group)
+        throw ConfigError(fmt::format("{}: task {}: expected a [[class]] or a class group named '{}'", file, tp.name, v));
+    }
     p.tasks.push_back(tp);
   }
   t.Finish();

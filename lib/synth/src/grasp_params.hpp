@@ -63,12 +63,15 @@ struct HandTemplate {
 };
 
 struct ClassParams {
-  std::string name;           // class name written to annotations
+  std::string name;           // class name written to annotations (tasks: the fine grasp variant)
   std::string hand;           // HandTemplate name
   std::string contact;        // region the hand contacts (its anchor + offset; no scatter)
   std::string gaze;           // region fixated before contact
-  std::string group;          // tasks: grasp group (class); empty = name
+  // tasks: the family the variant belongs to (truth only: never annotated; it drives the
+  // object-state rules and is what co-clustering should find).
+  std::string group;
   double duration_scale = 1.0;
+  double preference = 1.0;    // tasks: relative chance of being chosen among a task's variants
 };
 
 struct TaskParams {
@@ -76,7 +79,7 @@ struct TaskParams {
   std::string transport;      // lift | in_place | swap | shake | lay_flat | upside_down | stack | move_closer
   std::string gaze;           // grasp | between | destination | label
   double grasp_fixation_prob = 0.2;  // fixates the grasp site instead of the task location
-  std::vector<std::string> variants;  // ClassParams names allowed (filtered by object state)
+  std::vector<std::string> variants;  // ClassParams names or groups (all their classes), filtered by object state
   bool every_other = false;
 };
 
@@ -133,7 +136,8 @@ struct GraspParams {
   const RegionParams& Region(const std::string& name) const;
   const HandTemplate& Hand(const std::string& name) const;
   int ClassIndex(const std::string& name) const;  // -1 when absent
-  // Annotated class names: groups for tasks, else class names (id = index + 1).
+  // Annotated class names, as a labeller names them: the [[class]] names (id = index + 1).
+  // Tasks annotate the fine variant; the groups stay in the truth file.
   std::vector<std::string> AnnotatedClasses() const;
 };
 

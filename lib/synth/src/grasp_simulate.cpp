@@ -143,11 +143,12 @@ std::vector<RecordingPlan> PlanTasks(const GraspParams& p, double scale, Rng& rn
   const std::vector<int> per = Spread(n, recs);
   std::vector<int> scene(p.objects.size());
   std::iota(scene.begin(), scene.end(), 0);
-  const auto groups = p.AnnotatedClasses();
   auto group_of = [&](int c) {
     const auto& cl = p.classes[static_cast<std::size_t>(c)];
     return cl.group.empty() ? cl.name : cl.group;
   };
+  std::set<std::string> groups;
+  for (int c = 0; c < static_cast<int>(p.classes.size()); ++c) groups.insert(group_of(c));
   std::vector<RecordingPlan> out;
   std::set<std::string> seen;
   for (int r = 0; r < recs; ++r) {
@@ -183,12 +184,28 @@ std::vector<RecordingPlan> PlanTasks(const GraspParams& p, double scale, Rng& rn
           if (state[slot] == kDown && gr == "top") return false;
           return true;
         };
-        for (const auto& v : task.variants)
-          if (fits(p.ClassIndex(v))) allowed.push_back(p.ClassIndex(v));
-        if (allowed.empty())
+        auto add_allowed = [&](int c) {
+          if (fits(c) && std::find(allowed.begin(), allowed.end(), c) == allowed.end()) allowed.push_back(c);
+        };
+        for (const auto& v : task.variants) {
+          if (const int c = p.ClassIndex(v); c >= 0) add_allowed(c);
           for (int c = 0; c < static_cast<int>(p.classes.size()); ++c)
-            if (fits(c)) allowed.push_back(c);
-        g.class_index = allowed[static_cast<std::size_t>(rng.UniformInt(0, static_cast<int>(allowed.size()) - 1))];
+            if (p.classes[static_cast<std::size_t>(c)].group == v) add_allowed(c);
+        }
+        if (allowed.empty())
+          for (int c = 0; c < static_cast<int>(p.classes.size()); ++c) add_allowed(c);
+        // Subjects prefer some variants (thesis §6.8.2: 16 of 39 grasps were rare).
+        double total = 0;
+        for (const int c : allowed) total += p.classes[static_cast<std::size_t>(c)].preference;
+        double pick = rng.Uniform() * total;
+        g.class_index = allowed.back();
+        for (const int c : allowed) {
+          pick -= p.classes[static_cast<std::size_t>(c)].preference;
+          if (pick < 0) {
+            g.class_index = c;
+            break;
+          }
+        }
         seen.insert(group_of(g.class_index));
         if (transport == "lay_flat") state[slot] = kLying;
         if (transport == "upside_down") state[slot] = kDown;
@@ -507,20 +524,19 @@ GraspRecordingSummary WriteRecording(const Context& ctx, const RecordingPlan& pl
   sum.class_frames.assign(ctx.annotated.size() + 1, 0);
   std::vector<std::int64_t> labelled(static_cast<std::size_t>(n_frames), 0);
   std::vector<std::string> extra_cols = {"index", "object"};
-  if (tasks) extra_cols.insert(extra_cols.end(), {"variant", "task"});
+  if (tasks) extra_cols.push_back("task");
   if (vr) extra_cols.push_back("reject");
   for (Trial& tr : tl.trials) {
     const ClassParams& c = p.classes[static_cast<std::size_t>(tr.class_index)];
-    const std::string group = c.group.empty() ? c.name : c.group;
-    tr.annotated_class = static_cast<int>(std::find(ctx.annotated.begin(), ctx.annotated.end(), group) - ctx.annotated.begin()) + 1;
+    tr.annotated_class = static_cast<int>(std::find(ctx.annotated.begin(), ctx.annotated.end(), c.name) - ctx.annotated.begin()) + 1;
     AnnotationRow row;
     row.trial = plan.name;
-    row.grasp = group;
+    row.grasp = c.name;
     row.begin_frame = frame_of(tr.begin_s);
     row.touch_frame = frame_of(tr.touch_s);
     row.end_frame = frame_of(tr.end_s);
     row.extra = {std::to_string(tr.index + 1), p.objects[static_cast<std::size_t>(plan.scene[static_cast<std::size_t>(tr.object)])].name};
-    if (tasks) row.extra.insert(row.extra.end(), {c.name, tr.task});
+    if (tasks) row.extra.push_back(tr.task);
     if (vr) row.extra.push_back(tr.reject);
     for (std::int64_t k = row.begin_frame; k <= row.end_frame; ++k) labelled[static_cast<std::size_t>(k)] = tr.annotated_class;
     rows.push_back(row);
@@ -541,10 +557,6 @@ GraspRecordingSummary WriteRecording(const Context& ctx, const RecordingPlan& pl
       TomlStr(vr ? kVrGraspRecordingFormat : kGraspRecordingFormat), TomlStr(p.experiment), TomlStr(plan.name),
       TomlStr(subject.name), TomlList(class_list));
   std::string notes = fmt::format("simulated by handpose-synth grasp; objects: {}; right hand", fmt::join(sum.objects, ", "));
-  if (tasks) {
-    notes += "; grasp variant -> class:";
-    for (const auto& c : p.classes) notes += fmt::format(" {}={}", c.name, c.group.empty() ? c.name : c.group);
-  }
   toml += fmt::format("notes = {}\n", TomlStr(notes));
   if (vr) {
     WriteLeapPlayback(dir / "leap.json", plan.name, leap);
@@ -664,6 +676,11 @@ GraspRecordingSummary WriteRecording(const Context& ctx, const RecordingPlan& pl
     w.WriteStrings("trials/gaze_region", region);
     w.WriteStrings("trials/reject", reject);
     w.WriteArray<double>("trials/gaze_point_object_cm", gaze_point.data(), {nt, 3}, "cm");
+    // The simulator's own class families (tasks: the groups co-clustering should find).
+    std::vector<std::string> class_names, class_groups;
+    for (const auto& c : p.classes) class_names.push_back(c.name), class_groups.push_back(c.group.empty() ? c.name : c.group);
+    w.WriteStrings("classes/name", class_names);
+    w.WriteStrings("classes/group", class_groups);
     const auto ng = static_cast<hsize_t>(gaze.rows.size());
     std::vector<double> gt(gaze.time_s.size()), tpx(2 * ng), tpt(3 * ng);
     for (std::size_t i = 0; i < gaze.time_s.size(); ++i) {

@@ -37,6 +37,8 @@ struct ClassGrouping {
 // Groups the grasp classes 1..C-1 of a C×C confusion matrix (rows true) by co-clustering its
 // grasp block into k groups (row labels; Dhillon 2001). Groups are numbered by their smallest
 // member class index, so the result does not depend on k-means' cluster numbering.
+// InputError when the grasp block is all zero or a grasp class has no row counts. k-means
+// may leave a cluster with columns only, so fewer than k groups can come back: callers report it.
 // Removes the frames of every grasp class seen in fewer than `min_groups` distinct values of
 // `group` (one id per frame: the split's subject / object / trial) and renumbers the rest: a
 // class that one held-out group alone performed is missing from that fold's training set.

@@ -37,6 +37,11 @@ double ChanceError(int num_classes);
 // (each row sums to 1; a class without frames gets a row of NaN).
 Eigen::MatrixXd ConfusionCounts(std::span<const std::int32_t> labels, std::span<const std::int32_t> predicted, int num_classes);
 Eigen::MatrixXd NormalizeRows(const Eigen::MatrixXd& counts);
+// Confusion among the grasp classes only: over the frames labelled as a grasp, the most likely
+// grasp class (idle's likelihood ignored). (C-1)×(C-1), row/column g-1 = grasp class g. This is
+// what the task experiment co-clusters: which grasps a network mistakes for which, even where
+// it would answer idle.
+Eigen::MatrixXd GraspConfusionCounts(std::span<const std::int32_t> labels, const Eigen::MatrixXf& likelihoods);
 
 // Likelihood each frame gives its true class; and the paired t-test of network a against b
 // on it (thesis §6.6: combined vs hand image network, p < 0.001). t > 0 means a is higher.
