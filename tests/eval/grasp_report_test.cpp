@@ -127,6 +127,7 @@ TEST(GraspReport, NumbersTablesAndFigures) {
   for (const char* part : {"## Error and grasp error", "## Beside the thesis", "## Paired t-test", "## Reading", "confusion-hand.png", "accuracy-before-touch.png"})
     EXPECT_NE(report.find(part), std::string::npos) << part;
   for (const char* f : {"results.json", "config.toml", "provenance.json"}) EXPECT_TRUE(fs::exists(dir / f)) << f;
+  EXPECT_EQ(report.find("DEGENERATE"), std::string::npos);
 
   // Every figure renders: PNG header, the requested size, more than a blank image's bytes; and its SVG.
   ASSERT_GE(r["figures"].size(), 8u);  // 3 confusion + 3 area + 2 accuracy
@@ -139,6 +140,24 @@ TEST(GraspReport, NumbersTablesAndFigures) {
     EXPECT_GT(fs::file_size(png), 8000u) << png;
     EXPECT_GT(fs::file_size(dir / (f.get<std::string>() + ".svg")), 2000u) << png;
   }
+}
+
+TEST(GraspReport, ANetworkAnsweringOneClassIsFlaggedDegenerate) {
+  testing::TempDir dir;
+  const io::GraspSamples s = testing::SyntheticGrasps({.subjects = 3, .objects = 1, .classes = 3});
+  auto folds = MakeFolds(s);
+  for (auto& f : folds) {
+    f.likelihoods[1].setConstant(0.1f);
+    f.likelihoods[1].col(0).setConstant(0.8f);  // gaze: idle on every frame
+  }
+  GraspReportOptions o;
+  o.group_kind = "Subject";
+  o.figures = false;
+  WriteGraspReport(folds, o, dir.path());
+  const std::string report = testing::ReadText(dir / "report.md");
+  EXPECT_NE(report.find("DEGENERATE: Gaze NN answers idle on every test frame"), std::string::npos) << report;
+  EXPECT_EQ(report.find("DEGENERATE: Hand"), std::string::npos) << report;
+  EXPECT_EQ(report.find("DEGENERATE: Combined"), std::string::npos) << report;
 }
 
 TEST(GraspReport, MismatchedFoldsAreRefused) {

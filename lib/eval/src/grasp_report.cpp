@@ -493,6 +493,20 @@ json WriteGraspReport(const std::vector<FoldOutput>& folds, const GraspReportOpt
     for (const auto& n : networks)
       s += fmt::format("- {}: mean error {} {} chance ({}).\n", NetworkDisplayName(n), F3(mean_of(n, "mean_error")),
                        mean_of(n, "mean_error") < chance ? "below" : "NOT below", F3(chance));
+    // A network that answers one class on every test frame has learnt nothing, however its
+    // error compares; say so before any comparison is read.
+    for (const auto& n : networks) {
+      const json& counts = res[n]["confusion_counts"];
+      std::vector<double> predicted(counts.size(), 0.0);
+      for (const auto& row : counts)
+        for (std::size_t c = 0; c < row.size() && c < predicted.size(); ++c) predicted[c] += row[c].get<double>();
+      const auto nonzero = std::count_if(predicted.begin(), predicted.end(), [](double v) { return v > 0; });
+      if (nonzero == 1) {
+        const auto c = static_cast<std::size_t>(std::find_if(predicted.begin(), predicted.end(), [](double v) { return v > 0; }) - predicted.begin());
+        s += fmt::format("- **DEGENERATE: {} answers {} on every test frame**; its figures and the comparisons with it below carry no information.\n",
+                         NetworkDisplayName(n), r["classes"][c].get<std::string>());
+      }
+    }
     for (const auto& t : r["ttests"]) {
       const double p = Get(t["p_two_sided"]), d = Get(t["mean_difference"]);
       s += fmt::format("- {} vs {}: the true class gets {} likelihood on average (mean difference {:+.4f}, p = {:.3g}); the thesis found the combined network significantly better (p < 0.001): {}.\n",
