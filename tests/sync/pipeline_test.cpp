@@ -18,6 +18,7 @@ using handpose::testing::TempDir;
 
 struct Scores {
   double offset_err_ms = 0, drift_err_ppm = 0;
+  double ref_err_ms = 0;  // the clock at the sync's reference touch time (inside the data)
   double label_acc = 0;
   int samples = 0;
 };
@@ -26,6 +27,7 @@ Scores Score(const SyncResult& r, const test::SimTruth& truth) {
   Scores s;
   s.offset_err_ms = (r.clock.offset_s - truth.offset_s) * 1000;
   s.drift_err_ppm = r.clock.drift_ppm - truth.drift_ppm;
+  s.ref_err_ms = (r.reference_offset_s - truth.offset_s - truth.drift_ppm * 1e-6 * r.reference_touch_time_s) * 1000;
   // Rows -> touch frames by touch-clock time (exact: the rows copy the log's times).
   std::size_t k = 0;
   int right = 0, total = 0;
@@ -48,8 +50,10 @@ Scores Score(const SyncResult& r, const test::SimTruth& truth) {
 double FinalSe(const SyncResult& r) { return r.trajectory.ok ? r.trajectory.offset_se_s : r.events.offset_se_s; }
 
 // Many seeds, offsets of both signs up to 12 s, no drift. Measured (180 s sessions,
-// ~130 tap-and-slide episodes each): |offset error| with the trajectory clock mean 0.53 ms,
-// max 1.12 ms, 5 of 6 within 1 ms (the event clock alone: mean 0.86, max 1.41 ms).
+// ~130 tap-and-slide episodes each): |offset error| at t_touch = 0 max 1.12 ms, 5 of 6
+// within 1 ms; at the reference touch time max 0.83 ms, 6 of 6 (its SE there 0.5-0.67 ms:
+// posed fingertips carry the solver's slowly varying error, so 1 ms is ~1.5-2 SE here,
+// met by these fixed seeds, not a 3-sigma guarantee).
 TEST(SyncPipeline, OffsetAndLabelsOverSeeds) {
   const double offsets[] = {-11.875, -4.321, -0.75, 0.4, 3.3337, 9.02};
   double sum_abs = 0, worst = 0;
@@ -65,8 +69,10 @@ TEST(SyncPipeline, OffsetAndLabelsOverSeeds) {
     const test::SimTruth truth = test::SimulateSession(o, dir.path());
     const SyncResult r = SynchronizeSession(ReadSessionDescriptor(dir.path()), SyncOptions{});
     const Scores s = Score(r, truth);
-    std::printf("seed %d offset %+.4f: err %+.3f ms (%s se %.2f, argmin %+.1f ms), drift %.2f (line %.2f +- %.2f), labels %.5f of %d\n",
-                static_cast<int>(o.seed), o.offset_s, s.offset_err_ms, r.clock_source.c_str(), FinalSe(r) * 1e3,
+    std::printf("seed %d offset %+.4f: at t_touch %.1f s err %+.3f ms (se %.2f); at 0 err %+.3f ms (%s se %.2f, argmin %+.1f ms), "
+                "drift %.2f (line %.2f +- %.2f), labels %.5f of %d\n",
+                static_cast<int>(o.seed), o.offset_s, r.reference_touch_time_s, s.ref_err_ms, r.reference_offset_se_s * 1e3,
+                s.offset_err_ms, r.clock_source.c_str(), FinalSe(r) * 1e3,
                 (r.clock.global.argmin_offset_s - truth.offset_s) * 1000,
                 r.clock.drift_ppm, r.clock.line_drift_ppm, r.clock.drift_se_ppm, s.label_acc, s.samples);
     EXPECT_GE(s.label_acc, 0.99) << "seed " << o.seed;
@@ -75,6 +81,9 @@ TEST(SyncPipeline, OffsetAndLabelsOverSeeds) {
     EXPECT_EQ(r.clock_source, "trajectory") << r.trajectory.reason;
     EXPECT_LE(std::abs(s.offset_err_ms), 3.0 * FinalSe(r) * 1e3 + 0.3) << "seed " << o.seed;
     EXPECT_LE(std::abs(s.offset_err_ms), 1.5) << "seed " << o.seed;
+    // Where the data are (the reference touch time), the 1 ms on every session.
+    EXPECT_LE(std::abs(s.ref_err_ms), 3.0 * r.reference_offset_se_s * 1e3) << "seed " << o.seed;
+    EXPECT_LE(std::abs(s.ref_err_ms), 1.0) << "seed " << o.seed;
     EXPECT_LT(std::abs(r.clock.global.argmin_offset_s - truth.offset_s), 0.05) << "the 1 ms search's own minimum";
     sum_abs += std::abs(s.offset_err_ms);
     worst = std::max(worst, std::abs(s.offset_err_ms));
@@ -100,12 +109,14 @@ TEST(SyncPipeline, DriftOnLongSessions) {
     o.drift_ppm = k == 0 ? 45.0 : -60.0;
     const test::SimTruth truth = test::SimulateSession(o, dir.path());
     const SyncResult r = SynchronizeSession(ReadSessionDescriptor(dir.path()), SyncOptions{});
-    const double mid = 150.0;
-    const double err_mid_ms = (r.clock.offset_s + r.clock.drift_ppm * 1e-6 * mid - truth.offset_s - truth.drift_ppm * 1e-6 * mid) * 1000;
-    std::printf("drift %.1f ppm: fitted %.2f +- %.2f ppm, offset err %.3f ms, mid-session err %.3f ms\n", truth.drift_ppm,
-                r.clock.drift_ppm, r.clock.drift_se_ppm, (r.clock.offset_s - truth.offset_s) * 1000, err_mid_ms);
+    const double err_ref_ms = Score(r, truth).ref_err_ms;
+    std::printf("drift %.1f ppm: fitted %.2f +- %.2f ppm, offset err %.3f ms, err at t_touch %.1f s %.3f ms (se %.2f)\n",
+                truth.drift_ppm, r.clock.drift_ppm, r.clock.drift_se_ppm, (r.clock.offset_s - truth.offset_s) * 1000,
+                r.reference_touch_time_s, err_ref_ms, r.reference_offset_se_s * 1e3);
     EXPECT_NEAR(r.clock.drift_ppm, truth.drift_ppm, 20.0);
-    EXPECT_LE(std::abs(err_mid_ms), 1.5);
+    EXPECT_GT(r.reference_touch_time_s, 100.0);  // inside the 300 s session, not at its start
+    EXPECT_LT(r.reference_touch_time_s, 200.0);
+    EXPECT_LE(std::abs(err_ref_ms), 1.0);
     EXPECT_LE(std::abs(r.clock.offset_s - truth.offset_s) * 1000, 5.0);
     EXPECT_GE(Score(r, truth).label_acc, 0.99);
   }

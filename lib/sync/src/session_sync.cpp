@@ -614,11 +614,25 @@ SyncResult SynchronizeSession(const SessionDescriptor& d, const SyncOptions& o) 
       }
     }
     if (r.clock_source == "trajectory")
+      LogInfo("{}: clock at t_touch = {:.2f} s (inside the data): offset {:+.5f} +- {:.5f} s", d.name,
+              r.trajectory.reference_touch_time_s, r.trajectory.reference_offset_s, r.trajectory.reference_offset_se_s);
+    if (r.clock_source == "trajectory")
       LogInfo("{}: trajectory clock offset {:+.5f} +- {:.5f} s, drift {:+.2f} +- {:.2f} ppm ({} of {} touch samples moving, "
               "{} clusters, residual sigma {:.2f} mm)",
               d.name, r.clock.offset_s, r.trajectory.offset_se_s, r.clock.drift_ppm, r.trajectory.drift_se_ppm,
               r.trajectory.moving_samples, r.trajectory.used_samples, r.trajectory.clusters, r.trajectory.robust_sigma_mm);
   }
+
+  if (r.clock_source == "trajectory") {
+    r.reference_touch_time_s = r.trajectory.reference_touch_time_s;
+    r.reference_offset_se_s = r.trajectory.reference_offset_se_s;
+  } else if (r.clock_source == "events" && !r.events.touch_time_s.empty()) {
+    // The event fit reports its SE at t_touch = 0, an upper bound at its events' mean time.
+    for (double t : r.events.touch_time_s) r.reference_touch_time_s += t;
+    r.reference_touch_time_s /= static_cast<double>(r.events.touch_time_s.size());
+    r.reference_offset_se_s = r.events.offset_se_s;
+  }
+  r.reference_offset_s = r.clock.offset_s + r.clock.drift_ppm * 1e-6 * r.reference_touch_time_s;
 
   // ---- frames: pose in T, labels ----
   const int nd = model.num_dofs();
@@ -832,6 +846,9 @@ void WriteSyncedSession(const fs::path& path, const SessionDescriptor& d, const 
     h5.SetAttr("sync/events", "tip_marker_fingers", r.event_marker_fingers);
   }
   h5.SetAttr("sync", "clock_source", r.clock_source);
+  h5.WriteScalar("sync/reference_touch_time_s", r.reference_touch_time_s, "s");
+  h5.WriteScalar("sync/reference_offset_s", r.reference_offset_s, "s");
+  h5.WriteScalar("sync/reference_offset_se_s", r.reference_offset_se_s, "s");
   if (r.trajectory.ok) {  // the trajectory clock fit (docs/sync.md §5)
     h5.WriteScalar("sync/trajectory/offset_se_s", r.trajectory.offset_se_s, "s");
     h5.WriteScalar("sync/trajectory/drift_se_ppm", r.trajectory.drift_se_ppm, "ppm");

@@ -281,7 +281,7 @@ TrajectoryFit FitClockToTrajectories(const FingertipPaths& paths, const std::vec
   drot << -sn, -cs, cs, -sn;
   Eigen::MatrixXd meat = Eigen::MatrixXd::Zero(np, np);
   Eigen::VectorXd gc = Eigen::VectorXd::Zero(np);
-  double ss = 0, wsum = 0;
+  double ss = 0, wsum = 0, info = 0, info_t = 0;
   int clusters = 0, inliers = 0, in_cluster = 0;
   double block_start = 0, last = -1e300;
   Eigen::Matrix<double, 2, Eigen::Dynamic> j(2, np);
@@ -307,6 +307,8 @@ TrajectoryFit FitClockToTrajectories(const FingertipPaths& paths, const std::vec
     j(1, col + 1) = 1.0;
     if (const int sc = seg_col[static_cast<std::size_t>(samples[idx].finger)]; sc >= 0) j.middleCols<3>(sc) = -e.l;
     const double w = weight(e);
+    info += w * e.v.squaredNorm();  // the sample's timing information (up to 1/sigma^2)
+    info_t += w * e.v.squaredNorm() * t;
     gc.noalias() += w * j.transpose() * e.r;
     ss += w * e.r.squaredNorm();
     wsum += 1.0;
@@ -318,8 +320,22 @@ TrajectoryFit FitClockToTrajectories(const FingertipPaths& paths, const std::vec
   }
   const double dof = std::max(1.0, 2.0 * wsum - np);
   Eigen::MatrixXd cov = ss / dof * bread;
+  // The clock at the reference time is a linear combination of offset and drift: its
+  // variance from each covariance, the larger one kept (as for the diagonal).
+  const double t_ref = info > 0 ? info_t / info : 0.0;
+  Eigen::VectorXd e_ref = Eigen::VectorXd::Zero(np);
+  e_ref[0] = 1.0;
+  e_ref[1] = o.fit_drift ? 1e-6 * t_ref : 0.0;  // a held drift has no error
+  double var_ref = e_ref.dot(cov * e_ref);
   if (clusters > np) {
-    const Eigen::MatrixXd robust = static_cast<double>(clusters) / (clusters - np) * bread * meat * bread;
+    // CR1 small-sample factor G/(G-1) (N-1)/(N-K) (Cameron & Miller 2015). The earlier
+    // G/(G-K) inflated the variance 3x at 41 clusters and 28 parameters although most of
+    // them (finger translations, segment offsets) are local to one finger's samples: the
+    // reported SE was ~1.8x the Cramer-Rao bound and the error spread on the training sessions.
+    const double g = clusters, nobs = 2.0 * wsum;
+    const double cr1 = g / (g - 1.0) * (nobs - 1.0) / std::max(1.0, nobs - np);
+    const Eigen::MatrixXd robust = cr1 * bread * meat * bread;
+    var_ref = std::max(var_ref, e_ref.dot(robust * e_ref));
     for (int a = 0; a < np; ++a) cov(a, a) = std::max(cov(a, a), robust(a, a));
   }
   fit.clusters = clusters;
@@ -329,6 +345,9 @@ TrajectoryFit FitClockToTrajectories(const FingertipPaths& paths, const std::vec
   fit.drift_ppm = p[1];
   fit.offset_se_s = std::sqrt(std::max(0.0, cov(0, 0)));
   fit.drift_se_ppm = o.fit_drift ? std::sqrt(std::max(0.0, cov(1, 1))) : 0.0;
+  fit.reference_touch_time_s = t_ref;
+  fit.reference_offset_s = p[0] + p[1] * 1e-6 * t_ref;
+  fit.reference_offset_se_s = std::sqrt(std::max(0.0, var_ref));
   fit.rotation_rad = p[2];
   Eigen::Vector2d mean = Eigen::Vector2d::Zero();
   int total = 0;

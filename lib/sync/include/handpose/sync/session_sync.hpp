@@ -83,6 +83,10 @@ struct SyncResult {
   EventClockFit events;                // the event refinement (events.ok: applied)
   TrajectoryFit trajectory;            // the trajectory refinement (trajectory.ok: applied)
   std::string clock_source;            // "trajectory", "events" or "counts": what the final clock is
+  // The final clock at a touch time inside the data, where it is best determined (clock.offset_s
+  // is at t_touch = 0): the trajectory fit's reference (TrajectoryFit), else the mean time of
+  // the matched events with the event fit's offset SE; 0 / 0 for the count clock (SE unknown).
+  double reference_touch_time_s = 0.0, reference_offset_s = 0.0, reference_offset_se_s = 0.0;
   int trajectory_marker_fingers = 0;   // fingers whose path came from their tip marker
   TrialSegmentation trials;
   int frames_outside_trials = 0;       // touch frames outside the descriptor's [[trials]] (not written)

@@ -75,6 +75,12 @@ struct TrajectoryFit {
   std::string reason;              // why not ok
   double offset_s = 0.0, drift_ppm = 0.0;
   double offset_se_s = 0.0, drift_se_ppm = 0.0;
+  // The clock where the data are (docs/sync.md §5, "Where the clock is scored"): offset_s
+  // is the clock at t_touch = 0, often tens of seconds outside the contacts, where the
+  // drift's uncertainty is extrapolated into it. At the timing-information-weighted mean
+  // touch time of the fitted samples the offset and drift errors are nearly uncorrelated:
+  // reference_offset_s = offset_s + drift_ppm 1e-6 reference_touch_time_s, with its SE.
+  double reference_touch_time_s = 0.0, reference_offset_s = 0.0, reference_offset_se_s = 0.0;
   double rotation_rad = 0.0;                    // plane_uv = R(rotation) * xy + translation (+ finger offset)
   Eigen::Vector2d translation_cm = Eigen::Vector2d::Zero();  // sample-weighted mean of the finger translations
   std::array<Eigen::Vector2d, 5> finger_offset_cm{};         // each finger's translation minus the mean
