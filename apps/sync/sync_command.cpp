@@ -79,6 +79,10 @@ void Run(const Options& o, cli::RunContext& ctx) {
   s["session"] = d.name;
   s["offset_s"] = r.clock.offset_s;
   s["drift_ppm"] = r.clock.drift_ppm;
+  // The clock where the data are: offset and drift errors nearly uncorrelated there (docs/sync.md).
+  s["reference_touch_time_s"] = r.reference_touch_time_s;
+  s["reference_offset_s"] = r.reference_offset_s;
+  s["reference_offset_se_s"] = r.reference_offset_se_s;
   s["drift_line_ppm"] = r.clock.line_drift_ppm;
   s["drift_se_ppm"] = r.clock.drift_se_ppm;
   // The final clock's standard error (trajectory fit when it stands, else the event fit).

@@ -30,6 +30,13 @@ TEST(SyncCli, SynchronizesASessionAndReportsTheOffset) {
   const nlohmann::json j = nlohmann::json::parse(r.out.substr(brace == std::string::npos ? 0 : brace + 1));
   EXPECT_NEAR(j["offset_s"].get<double>(), -2.5, 0.003);
   EXPECT_GT(j["margin"].get<double>(), 0.1);
+  // The clock at the data's reference time: the offset line evaluated there, and no less
+  // certain than at touch time 0 (it is the best-determined point of the line).
+  const double t_ref = j["reference_touch_time_s"].get<double>();
+  EXPECT_GT(t_ref, 0.0);
+  EXPECT_NEAR(j["reference_offset_s"].get<double>(), j["offset_s"].get<double>() + j["drift_ppm"].get<double>() * 1e-6 * t_ref, 1e-9);
+  EXPECT_GT(j["reference_offset_se_s"].get<double>(), 0.0);
+  EXPECT_LE(j["reference_offset_se_s"].get<double>(), j["offset_se_s"].get<double>() * (1 + 1e-9));
   // The event clock fit ran and reports its uncertainty.
   EXPECT_NE(r.out.find("touch-down and"), std::string::npos) << r.out;
   EXPECT_TRUE(j["event_refinement"].get<bool>());
