@@ -613,14 +613,14 @@ SyncResult SynchronizeSession(const SessionDescriptor& d, const SyncOptions& o) 
         r.tablet.mocap_from_tablet_r = r.tablet.mocap_from_tablet_r * rz;
       }
     }
-    if (r.clock_source == "trajectory")
+    if (r.clock_source == "trajectory") {
       LogInfo("{}: clock at t_touch = {:.2f} s (inside the data): offset {:+.5f} +- {:.5f} s", d.name,
               r.trajectory.reference_touch_time_s, r.trajectory.reference_offset_s, r.trajectory.reference_offset_se_s);
-    if (r.clock_source == "trajectory")
       LogInfo("{}: trajectory clock offset {:+.5f} +- {:.5f} s, drift {:+.2f} +- {:.2f} ppm ({} of {} touch samples moving, "
               "{} clusters, residual sigma {:.2f} mm)",
               d.name, r.clock.offset_s, r.trajectory.offset_se_s, r.clock.drift_ppm, r.trajectory.drift_se_ppm,
               r.trajectory.moving_samples, r.trajectory.used_samples, r.trajectory.clusters, r.trajectory.robust_sigma_mm);
+    }
   }
 
   if (r.clock_source == "trajectory") {

@@ -72,6 +72,7 @@ struct ClassParams {
   std::string group;
   double duration_scale = 1.0;
   double preference = 1.0;    // tasks: relative chance of being chosen among a task's variants
+  const std::string& Family() const { return group.empty() ? name : group; }
 };
 
 struct TaskParams {

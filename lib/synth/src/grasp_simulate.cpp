@@ -143,10 +143,7 @@ std::vector<RecordingPlan> PlanTasks(const GraspParams& p, double scale, Rng& rn
   const std::vector<int> per = Spread(n, recs);
   std::vector<int> scene(p.objects.size());
   std::iota(scene.begin(), scene.end(), 0);
-  auto group_of = [&](int c) {
-    const auto& cl = p.classes[static_cast<std::size_t>(c)];
-    return cl.group.empty() ? cl.name : cl.group;
-  };
+  auto group_of = [&](int c) { return p.classes[static_cast<std::size_t>(c)].Family(); };
   std::set<std::string> groups;
   for (int c = 0; c < static_cast<int>(p.classes.size()); ++c) groups.insert(group_of(c));
   std::vector<RecordingPlan> out;
@@ -678,7 +675,7 @@ GraspRecordingSummary WriteRecording(const Context& ctx, const RecordingPlan& pl
     w.WriteArray<double>("trials/gaze_point_object_cm", gaze_point.data(), {nt, 3}, "cm");
     // The simulator's own class families (tasks: the groups co-clustering should find).
     std::vector<std::string> class_names, class_groups;
-    for (const auto& c : p.classes) class_names.push_back(c.name), class_groups.push_back(c.group.empty() ? c.name : c.group);
+    for (const auto& c : p.classes) class_names.push_back(c.name), class_groups.push_back(c.Family());
     w.WriteStrings("classes/name", class_names);
     w.WriteStrings("classes/group", class_groups);
     const auto ng = static_cast<hsize_t>(gaze.rows.size());
