@@ -1,0 +1,3 @@
+if(TARGET handpose::experiment)
+  handpose_glob_tests(experiment DEPS handpose::experiment handpose::eval handpose::io handpose::report)
+endif()
