@@ -248,7 +248,9 @@ TEST(SlurmSubmit, DryRunWritesTheScriptsAndReturnsCommandsWithoutSbatch) {
   const auto resubmit = SubmitSlurmScripts(sub.scripts, o, "1,2");
   EXPECT_EQ(resubmit.folds_command, (std::vector<std::string>{"sbatch", "--parsable", "--array=1,2",
                                                               sub.scripts.folds.string()}));
-  EXPECT_THROW(SubmitSlurmScripts(sub.scripts, o, "1;rm"), UsageError);
+  EXPECT_EQ(SubmitSlurmScripts(sub.scripts, o, "0-2%1").folds_command[2], "--array=0-2%1");
+  for (const std::string bad : {"1;rm", "3", "0-3", "1,,2", "-1", "%2", "1-", "a"})
+    EXPECT_THROW(SubmitSlurmScripts(sub.scripts, o, bad), UsageError) << bad;
 }
 
 TEST(SlurmSubmit, MissingSbatchIsAUsageErrorSayingWhatToInstall) {

@@ -264,6 +264,30 @@ std::string SubmitOne(const fs::path& sbatch, const std::vector<std::string>& ar
   return id;
 }
 
+// "2", "1,4-5", "0-7%2" (at most 2 at a time): every index must be a planned fold, or the
+// task would start only to stop at the script's range check.
+void CheckArrayIndices(const std::string& indices, int fold_count) {
+  if (indices.empty()) return;
+  const auto bad = [&](const std::string& why) {
+    return UsageError(fmt::format("array indices '{}': {}; expected e.g. 2, 1,4-5 or 0-{}%2", indices, why,
+                                  fold_count - 1));
+  };
+  const std::string list = indices.substr(0, indices.find('%'));
+  if (list.empty() || list.find_first_not_of("0123456789,-") != std::string::npos) throw bad("not a list of indices");
+  size_t start = 0;
+  while (start <= list.size()) {
+    const size_t comma = std::min(list.find(',', start), list.size());
+    const std::string item = list.substr(start, comma - start);
+    const size_t dash = item.find('-');
+    for (const std::string& number : {item.substr(0, dash), dash == std::string::npos ? item : item.substr(dash + 1)}) {
+      if (number.empty() || number.size() > 9) throw bad("'" + item + "' is not an index or a range");
+      if (std::stoi(number) >= fold_count)
+        throw bad(fmt::format("{} is beyond the plan's {} folds", number, fold_count));
+    }
+    start = comma + 1;
+  }
+}
+
 std::optional<long> ParseEnvInt(const char* name) {
   const char* v = std::getenv(name);
   if (!v) return std::nullopt;
@@ -343,8 +367,7 @@ SlurmScripts WriteSlurmScripts(const fs::path& out_dir, const std::vector<std::s
 
 SlurmSubmission SubmitSlurmScripts(const SlurmScripts& scripts, const SlurmOptions& options,
                                    const std::string& array_indices) {
-  if (array_indices.find_first_not_of("0123456789,-%") != std::string::npos)
-    throw UsageError(fmt::format("array indices '{}': expected e.g. 2, 1,4-5 or 0-7%2", array_indices));
+  CheckArrayIndices(array_indices, scripts.fold_count);
   SlurmSubmission sub;
   sub.scripts = scripts;
   sub.folds_command = {options.sbatch, "--parsable"};
