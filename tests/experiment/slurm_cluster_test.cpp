@@ -61,10 +61,21 @@ class LocalSlurm : public ::testing::Test {
 
   static void TearDownTestSuite() {
     if (watchdog_ <= 0) return;
+    // A job still running at the end: stop must end it too, not only the daemons.
+    const fs::path pid_file = dir_ / "leftover.pid";
+    const auto job = RunProcess({"/usr/bin/sbatch", "--parsable", "--output=/dev/null",
+                                 "--wrap", "echo $$ > " + pid_file.string() + "; exec sleep 600"});
+    EXPECT_EQ(job.exit_code, 0) << job.err;
+    EXPECT_TRUE(WaitFor([&] { return fs::exists(pid_file) && !ReadText(pid_file).empty(); }, 60));
+    const std::string job_pid = fs::exists(pid_file) ? ReadText(pid_file) : "";
     ::close(watchdog_pipe_);  // the watchdog sees EOF and stops the cluster
     int status = 0;
     ::waitpid(watchdog_, &status, 0);
     watchdog_ = -1;
+    if (!job_pid.empty()) {
+      const fs::path proc = "/proc/" + job_pid.substr(0, job_pid.find('\n'));
+      EXPECT_FALSE(fs::exists(proc)) << "the running job's process survived stop: " << proc;
+    }
     const auto after = RunProcess({"/bin/bash", script_, "status"});
     EXPECT_EQ(after.exit_code, 3) << "daemons still running after stop:\n" << after.out;
     std::error_code ec;
@@ -288,6 +299,16 @@ TEST_F(LocalSlurm, ACancelledTaskResubmittedAloneResumesToTheSameTotal) {
   EXPECT_NE(log.find("as job " + sub.folds_job_id + "_1"), std::string::npos) << log;
   EXPECT_NE(log.find("as job " + again.folds_job_id + "_1"), std::string::npos) << log;
   EXPECT_NE(log.find("resumed at step " + std::to_string(checkpoint)), std::string::npos) << log;
+}
+
+TEST_F(LocalSlurm, StartAgainIsANoOpAndStatusSeesTheIdleNode) {
+  const auto again = RunProcess({"/bin/bash", script_, "start"});
+  EXPECT_EQ(again.exit_code, 0) << again.err;
+  EXPECT_NE(again.out.find("already running"), std::string::npos) << again.out;
+  const auto status = RunProcess({"/bin/bash", script_, "status"});
+  EXPECT_EQ(status.exit_code, 0) << status.out << status.err;
+  for (const std::string word : {"munged running", "slurmctld running", "slurmd running", "local*", "handpose-node"})
+    EXPECT_NE(status.out.find(word), std::string::npos) << word << " in\n" << status.out;
 }
 
 TEST_F(LocalSlurm, SbatchRefusingAJobIsAnErrorWithItsMessage) {
