@@ -206,6 +206,8 @@ TEST(SlurmScripts, RejectsWhatCannotWorkAndWritesNothing) {
   const SlurmOptions plain;
   expect_usage(plain, {}, s.fold_command, s.out_dir, "no folds");
   expect_usage(plain, s.names, {"/bin/true", "--fold", "3"}, s.out_dir, "--fold env");
+  expect_usage(plain, s.names, {"/bin/true", "--fold", "env", "--submit", "slurm"}, s.out_dir, "must not submit again");
+  expect_usage(plain, s.names, {"/bin/true", "--fold=env", "--submit=slurm"}, s.out_dir, "must not submit again");
   SlurmOptions o = plain;
   o.partition = "a\nb";
   expect_usage(o, s.names, s.fold_command, s.out_dir, "--partition");

@@ -334,6 +334,14 @@ SlurmScripts WriteSlurmScripts(const fs::path& out_dir, const std::vector<std::s
   if (fold_names.empty()) throw UsageError("--submit slurm: the plan has no folds; nothing to submit");
   if (fold_command.empty() || merge_command.empty())
     throw UsageError("--submit slurm: empty fold or merge command");
+  // A task that itself submits would queue the whole array again from every task.
+  for (const auto* command : {&fold_command, &merge_command})
+    for (const auto& arg : *command)
+      if (arg == "--submit" || arg.rfind("--submit=", 0) == 0)
+        throw UsageError(fmt::format(
+            "--submit slurm: the fold and merge commands must not submit again (drop --submit from "
+            "them), got: {}",
+            ShellJoin(*command)));
   if (!HasFoldEnv(fold_command))
     throw UsageError(fmt::format(
         "--submit slurm: the fold command must read its index from the array task "

@@ -48,9 +48,10 @@ struct SlurmSubmission {
 
 // Writes DIR/slurm/folds.sbatch and merge.sbatch (temp file + rename each). The jobs
 // run in the current working directory, as they would have run here.
-// `fold_command` must contain `--fold env`. Throws UsageError for an empty plan or
-// command, a missing `--fold env`, or an option that cannot go into an #SBATCH line
-// (newline, '"' or '\\'); IoError when a file cannot be written.
+// `fold_command` must contain `--fold env`, and neither command `--submit` (each task
+// would queue the array again). Throws UsageError for an empty plan or command, those,
+// or an option that cannot go into an #SBATCH line (newline, '"' or '\\'); IoError when
+// a file cannot be written.
 SlurmScripts WriteSlurmScripts(const std::filesystem::path& out_dir,
                                const std::vector<std::string>& fold_names,
                                const std::vector<std::string>& fold_command,
