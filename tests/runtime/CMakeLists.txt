@@ -21,3 +21,4 @@ if(TARGET test_runtime_c_predict_client)
   target_compile_definitions(test_runtime_c_predict_client PRIVATE
     HANDPOSE_C_PREDICT_CLIENT="$<TARGET_FILE:runtime_c_predict_client>")
 endif()
+include(${CMAKE_CURRENT_LIST_DIR}/csharp.cmake)
