@@ -2,8 +2,8 @@
 # <build>/csharp/Handpose.Runtime.dll, and assembles the Unity package
 # <build>/unity/com.handpose.runtime (bindings/unity/com.handpose.runtime + the binding
 # sources + the portable native library). Included by tests/runtime and bench; the
-# binding needs nothing but the shared library at run time.
-include_guard(GLOBAL)
+# binding needs nothing but the shared library at run time. The variables are set in every
+# including directory; the targets are made once.
 find_program(HANDPOSE_MCS mcs)
 find_program(HANDPOSE_MONO mono)
 set(HANDPOSE_CSHARP_DIR ${CMAKE_BINARY_DIR}/csharp)
@@ -22,7 +22,9 @@ else()
   set(HANDPOSE_CSHARP_NATIVE handpose_runtime_shared)
 endif()
 
-if(HANDPOSE_MCS AND HANDPOSE_MONO)
+if(TARGET handpose_csharp)
+  # made by an earlier include
+elseif(HANDPOSE_MCS AND HANDPOSE_MONO)
   add_custom_command(OUTPUT ${HANDPOSE_CSHARP_DIR}/Handpose.Runtime.dll
     COMMAND ${CMAKE_COMMAND} -E make_directory ${HANDPOSE_CSHARP_DIR}
     COMMAND ${HANDPOSE_MCS} ${HANDPOSE_MCS_FLAGS} -target:library -nowarn:1591,1573
@@ -49,6 +51,9 @@ endif()
 
 # The Unity package, ready for "Add package from disk" (docs/unity.md).
 set(HANDPOSE_UNITY_PACKAGE ${CMAKE_BINARY_DIR}/unity/com.handpose.runtime)
+if(TARGET handpose_unity_package)
+  return()
+endif()
 set(unity_src ${PROJECT_SOURCE_DIR}/bindings/unity/com.handpose.runtime)
 file(GLOB_RECURSE unity_files CONFIGURE_DEPENDS ${unity_src}/*)
 set(unity_commands)

@@ -90,7 +90,7 @@ const Exported& GetExported() {
       const auto r = testing::RunApp(app, args);
       if (r.exit_code != 0) throw std::runtime_error(app + " failed: " + r.err);
     };
-    run("handpose-synth", {"estimation", "--seed", "5", "--scale", "0.05", "--out", sim, "--quiet"});
+    run("handpose-synth", {"estimation", "--seed", "5", "--scale", "0.15", "--out", sim, "--quiet"});
     run("handpose-sync", {sim + "/train", "--out", (x->dir / "train.h5").string(), "--quiet"});
     run("handpose-sync", {sim + "/test", "--out", (x->dir / "test.h5").string(), "--quiet"});
     run("handpose-fit", {"--data", (x->dir / "train.h5").string(), "--encoding", "quadratic", "--out",
@@ -232,7 +232,9 @@ TEST(CSharpClient, PredictsLikeTheCxxRuntimeWindowedAndStreaming) {
         if (st == Status::kOk && std::memcmp(&v, &like[c], sizeof(float)) != 0) ++mismatches;
       }
       const int best = in.Get<std::int32_t>();
-      if (st == Status::kOk) EXPECT_EQ(best, int(std::max_element(like, like + 3) - like));
+      if (st == Status::kOk) {
+        EXPECT_EQ(best, int(std::max_element(like, like + 3) - like));
+      }
       for (int d = 0; d < 3; ++d) {
         const double v = in.Get<double>();
         if (st == Status::kOk && std::memcmp(&v, &pose[d], sizeof(double)) != 0) ++mismatches;
@@ -357,7 +359,8 @@ TEST(CSharpClient, BadInputGivesTheRuntimesErrorAsAManagedException) {
   hp_contact six[6];
   for (int c = 0; c < 6; ++c) six[c] = {10 + c, 1.0 + c, 2.0};
   want["update_six_contacts"] = FromC(hp_estimator_update(es, six, 6, pose.data(), 48, nullptr));
-  const hp_contact nan[2] = {{1, std::nan(""), 2.0}, {2, 2.0, 2.5}};
+  // C#'s double.NaN has the sign bit set (the runtime prints it as -nan).
+  const hp_contact nan[2] = {{1, std::copysign(std::nan(""), -1.0), 2.0}, {2, 2.0, 2.5}};
   want["update_nan"] = FromC(hp_estimator_update(es, nan, 2, pose.data(), 48, nullptr));
   const hp_contact dup[2] = {{4, 1.0, 2.0}, {4, 2.0, 2.5}};
   want["update_duplicate_ids"] = FromC(hp_estimator_update(es, dup, 2, pose.data(), 48, nullptr));
@@ -392,7 +395,9 @@ TEST(CSharpClient, BadInputGivesTheRuntimesErrorAsAManagedException) {
     EXPECT_EQ(f[1], w.type) << name;
     EXPECT_EQ(std::stoi(f[2]), w.status) << name;
     EXPECT_EQ(f.size() > 3 ? f[3] : std::string(), w.message) << name;
-    if (w.status < 0) EXPECT_FALSE(w.message.empty()) << name << ": the runtime gave no message";
+    if (w.status < 0) {
+      EXPECT_FALSE(w.message.empty()) << name << ": the runtime gave no message";
+    }
   }
   EXPECT_EQ(got.size(), want.size() + 1) << r.out;  // + the layout line
   ASSERT_TRUE(got.count("layout"));
