@@ -128,7 +128,7 @@ int main(int argc, char** argv) {
   auto gaze_samples = runtime::test::RandomSamples(gaze, 1000, 3);
   for (auto& s : gaze_samples)
     if (s[2] == 0.0f) s = {1.0f, 2.0f, 1.0f};
-  const auto vr_samples = runtime::test::RandomSamples(vr, 1000, 4);
+  auto vr_samples = runtime::test::RandomSamples(vr, 1000, 4);
   for (const auto& [name, samples] : {std::pair{"gaze.bin", &gaze_samples}, std::pair{"vr.bin", &vr_samples}}) {
     std::ofstream out(dir / name, std::ios::binary);
     for (const auto& s : *samples) {
