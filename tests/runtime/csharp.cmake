@@ -30,7 +30,8 @@ if(TARGET test_runtime_native_packaging)
   target_compile_definitions(test_runtime_native_packaging PRIVATE
     HANDPOSE_RUNTIME_SO="$<TARGET_FILE:handpose_runtime_shared>"
     HANDPOSE_RUNTIME_PORTABLE_SO="${portable_so}"
-    HANDPOSE_UNITY_PACKAGE="${HANDPOSE_UNITY_PACKAGE}")
+    HANDPOSE_UNITY_PACKAGE="${HANDPOSE_UNITY_PACKAGE}"
+    $<$<BOOL:${HANDPOSE_SANITIZERS}>:HANDPOSE_SANITIZED_BUILD=1>)
 endif()
 # The Unity package's scripts type-check against compile-only UnityEngine stand-ins
 # (unity_stub.cs): Unity cannot run here, but a script that does not compile is caught.

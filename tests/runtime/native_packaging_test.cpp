@@ -57,7 +57,14 @@ void ExpectOnlyTheCAbi(const std::string& so) {
   EXPECT_EQ(hp, 25) << so;  // the functions of handpose_runtime.h
 }
 
+#ifdef HANDPOSE_SANITIZED_BUILD
+constexpr bool kSanitized = true;
+#else
+constexpr bool kSanitized = false;
+#endif
+
 TEST(NativePackaging, SharedLibraryNeedsNoneOfTheHeavyStack) {
+  if (kSanitized) GTEST_SKIP() << "sanitizer build: the library needs the sanitizer runtimes";
   const std::string so = HANDPOSE_RUNTIME_SO;
   const auto libs = Ldd(so);
   ASSERT_FALSE(libs.empty());
