@@ -64,9 +64,10 @@ function(handpose_runtime_shared_library target)
   target_link_options(${target} PRIVATE -Wl,--no-undefined
     -Wl,--version-script=${CMAKE_CURRENT_SOURCE_DIR}/src/exports.map)
   set_property(TARGET ${target} APPEND PROPERTY LINK_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/exports.map)
+  # As for every handpose target, executables linking it get the sanitizer runtimes too.
   if(HANDPOSE_SANITIZERS)
     list(JOIN HANDPOSE_SANITIZERS "," san)
-    target_link_options(${target} PRIVATE -fsanitize=${san})
+    target_link_options(${target} PUBLIC -fsanitize=${san})
   endif()
 endfunction()
 

@@ -190,6 +190,39 @@ static class Client
         Case("predict_nan", () => p.Update(nan, like));
         Case("predict_short_likelihoods", () => p.Update(sample, new float[1]));
 
+        // Dispose from another thread while this one streams: the call in progress finishes,
+        // later calls throw ObjectDisposedException; never a crash or a use of freed memory.
+        {
+            var shared = est.CreateEstimator();
+            var streaming = new System.Threading.ManualResetEvent(false);
+            long calls = 0;
+            var disposer = new System.Threading.Thread(() => { streaming.WaitOne(); System.Threading.Thread.Sleep(50); shared.Dispose(); });
+            disposer.Start();
+            Case("dispose_while_streaming", () =>
+            {
+                var poseT = new double[est.NumDofs];
+                for (long i = 0; ; ++i)
+                {
+                    var f = new[] { new Contact(i / 3, 1.0 + 0.01 * (i % 7), 2.0), new Contact(i / 3 + 100000, 2.0, 2.5) };
+                    shared.Update(f, poseT);
+                    ++calls;
+                    streaming.Set();
+                }
+            });
+            disposer.Join();
+            Console.WriteLine("dispose_while_streaming_calls\t" + (calls > 0 ? "some" : "none"));
+        }
+        // Objects never disposed are released by the finalizer (SafeHandle), in any order.
+        for (int i = 0; i < 20; ++i)
+        {
+            var m = Model.Load(estPath);
+            m.CreateEstimator();
+            grasp.CreatePredictor(PredictionMode.Windowed);
+        }
+        GC.Collect();
+        GC.WaitForPendingFinalizers();
+        Case("after_finalizers", () => { if (e.Update(two, pose) != Status.Ok) throw new HandposeException(Status.ErrorInternal, "not ok"); });
+
         e.Dispose();
         e.Dispose();  // twice: harmless
         Case("estimator_after_dispose", () => e.Update(two, pose));

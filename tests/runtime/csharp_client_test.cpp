@@ -382,6 +382,10 @@ TEST(CSharpClient, BadInputGivesTheRuntimesErrorAsAManagedException) {
   want["estimator_reset_after_dispose"] = {"ObjectDisposedException", 0, "Handpose.Runtime.Estimator"};
   want["predictor_after_dispose"] = {"ObjectDisposedException", 0, "Handpose.Runtime.Predictor"};
   want["estimator_outlives_model"] = {"none", 0, ""};
+  // Its object name is the binding's or, when Dispose lands between the binding's check and
+  // the call, the marshaller's (SafeHandle): only the type is fixed.
+  want["dispose_while_streaming"] = {"ObjectDisposedException", 0, "*"};
+  want["after_finalizers"] = {"none", 0, ""};
   want["model_after_dispose"] = {"ObjectDisposedException", 0, "Handpose.Runtime.Model"};
   hp_predictor_free(p);
   hp_estimator_free(es);
@@ -394,12 +398,16 @@ TEST(CSharpClient, BadInputGivesTheRuntimesErrorAsAManagedException) {
     ASSERT_GE(f.size(), 3u) << name;
     EXPECT_EQ(f[1], w.type) << name;
     EXPECT_EQ(std::stoi(f[2]), w.status) << name;
-    EXPECT_EQ(f.size() > 3 ? f[3] : std::string(), w.message) << name;
+    if (w.message != "*") {
+      EXPECT_EQ(f.size() > 3 ? f[3] : std::string(), w.message) << name;
+    }
     if (w.status < 0) {
       EXPECT_FALSE(w.message.empty()) << name << ": the runtime gave no message";
     }
   }
-  EXPECT_EQ(got.size(), want.size() + 1) << r.out;  // + the layout line
+  EXPECT_EQ(got.size(), want.size() + 2) << r.out;  // + the layout and call-count lines
+  ASSERT_TRUE(got.count("dispose_while_streaming_calls"));
+  EXPECT_EQ(got["dispose_while_streaming_calls"][1], "some");
   ASSERT_TRUE(got.count("layout"));
   EXPECT_EQ(got["layout"][1], std::to_string(sizeof(hp_contact)));
   EXPECT_EQ(got["layout"][2], std::to_string(sizeof(hp_frame_info)));
