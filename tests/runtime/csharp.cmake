@@ -5,7 +5,7 @@ if(TARGET handpose_csharp)
   handpose_csharp_exe(handpose_csharp_client ${CMAKE_CURRENT_LIST_DIR}/csharp_client.cs)
 endif()
 if(TARGET test_runtime_csharp_client)
-  target_link_libraries(test_runtime_csharp_client PRIVATE handpose::estimation)
+  target_link_libraries(test_runtime_csharp_client PRIVATE handpose::estimation handpose::eval)
   target_compile_definitions(test_runtime_csharp_client PRIVATE
     HANDPOSE_MONO="${HANDPOSE_MONO}"
     HANDPOSE_CSHARP_CLIENT="$<$<TARGET_EXISTS:handpose_csharp_client>:${HANDPOSE_CSHARP_DIR}/handpose_csharp_client.exe>"
@@ -15,7 +15,7 @@ if(TARGET test_runtime_csharp_client)
   if(TARGET handpose_csharp_client)
     add_dependencies(test_runtime_csharp_client handpose_csharp_client)
   endif()
-  foreach(app handpose-synth handpose-sync handpose-fit handpose-export)
+  foreach(app handpose-synth handpose-sync handpose-fit handpose-export handpose-analyze handpose-train)
     if(TARGET ${app})
       add_dependencies(test_runtime_csharp_client ${app})
     endif()

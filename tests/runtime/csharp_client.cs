@@ -112,6 +112,12 @@ static class Client
         {
             var like = new float[model.NumClasses];
             var pose = new double[model.NumDofs];
+            try
+            {
+                var layout = VrLayout.FromChannels(model.ChannelNames);
+                Console.WriteLine("vr_layout " + (layout.Hand ? "hand " : "") + (layout.Gaze ? "gaze " : "") + layout.NumChannels);
+            }
+            catch (ArgumentException e) { Console.WriteLine("vr_layout none: " + e.Message); }
             foreach (var s in samples)
             {
                 if (s == null) { p.Reset(); continue; }
@@ -449,6 +455,20 @@ static class Client
         try { new HandRig(names, new[] { new BoneBinding("index_mcp", new AxisMap(Axis.PosX, Axis.PosY, Axis.PosZ)) }); }
         catch (ArgumentException e) { refused = e.Message; }
         Console.WriteLine("proper_map_refused " + refused);
-        return worst < 1e-12 && palmar && up && refused != "none" ? 0 : 1;
+        // VR input: head-local Unity metres -> head-mounted Leap millimetres (z towards the user).
+        var vr = VrLayout.FromChannels(Enumerable.Range(0, 24).Select(i => "hand_" + i + "_mm")
+                                           .Concat(new[] { "gaze_x_mm", "gaze_y_mm", "gaze_z_mm" }).ToArray());
+        var vrSample = new float[27];
+        var vrTips = new Vec3[5];
+        for (int t = 0; t < 5; ++t) vrTips[t] = new Vec3(0.01 * t, 0.02, 0.3);
+        VrInput.Fill(vr, vrSample, new Vec3(0.1, -0.2, 0.4), new Vec3(0.1, -0.15, 0.35), new Vec3(0, -1, 0), vrTips,
+                     new Vec3(0.5, 0.25, 1.0), 2.0);
+        float[] expectedVr = { 100, -200, -400, 100, -150, -350, 100, -152, -350, 0, 20, -300, 10, 20, -300, 20, 20, -300,
+                               30, 20, -300, 40, 20, -300, 500, 250, -1000 };
+        double vrError = 0;
+        for (int k = 0; k < 27; ++k) vrError = Math.Max(vrError, Math.Abs(vrSample[k] - expectedVr[k]));
+        Console.WriteLine("vr_fill max_abs_error_mm " + vrError.ToString("R") + " layout " + vr.Hand + " " + vr.Gaze);
+        bool vrOk = vrError < 1e-4 && vr.Hand && vr.Gaze;
+        return worst < 1e-12 && palmar && up && refused != "none" && vrOk ? 0 : 1;
     }
 }

@@ -16,6 +16,8 @@
 #include <gtest/gtest.h>
 
 #include "handpose/estimation/session_file.hpp"
+#include "handpose/eval/class_grouping.hpp"
+#include "handpose/io/grasp_samples.hpp"
 #include "handpose/runtime/estimation_model.hpp"
 #include "handpose/runtime/streaming_estimator.hpp"
 #include "handpose/runtime/streaming_predictor.hpp"
@@ -270,6 +272,100 @@ TEST(CSharpClient, PredictsLikeTheCxxRuntimeWindowedAndStreaming) {
   }
 }
 
+// A VR network trained and exported by the tools (handpose-synth grasp --experiment vr ->
+// handpose-analyze prepare-vr per recording -> one sample file -> handpose-train vr-combined,
+// tiny and briefly: the weights only have to be real -> handpose-export with grasp templates),
+// streamed over the simulated recordings' own VR rows, a reset at every trial start.
+TEST(CSharpClient, PredictsLikeTheCxxRuntimeOnAnExportedVrNetwork) {
+  HANDPOSE_REQUIRE_MONO();
+  if (!fs::exists(testing::BinDir() / "handpose-train") || !fs::exists(testing::BinDir() / "handpose-export"))
+    GTEST_SKIP() << "handpose-train / handpose-export not built (-DHANDPOSE_WITH_TORCH=OFF)";
+  testing::TempDir dir;
+  auto run = [&](const std::string& app, const std::vector<std::string>& args) {
+    const auto r = testing::RunApp(app, args);
+    ASSERT_EQ(r.exit_code, 0) << app << ": " << r.err;
+  };
+  run("handpose-synth", {"grasp", "--experiment", "vr", "--scale", "0.02", "--seed", "3", "--out", (dir / "rec").string(), "--quiet"});
+  std::vector<io::GraspSamples> parts;
+  for (const auto& e : fs::directory_iterator(dir / "rec")) {
+    if (!fs::exists(e.path() / "recording.toml")) continue;
+    const auto out = dir / ("samples-" + e.path().filename().string() + ".h5");
+    run("handpose-analyze", {"prepare-vr", e.path().string(), "--out", out.string(), "--quiet"});
+    parts.push_back(io::ReadGraspSamples(out));
+  }
+  ASSERT_GE(parts.size(), 4u);
+  std::sort(parts.begin(), parts.end(), [](const auto& a, const auto& b) { return a.trial_names < b.trial_names; });
+  // handpose-train needs every class it is told about: the classes of these few recordings.
+  const io::GraspSamples all = eval::DropRareClasses(eval::ConcatenateSamples(parts), 1);
+  ASSERT_TRUE(all.has_vr());
+  io::WriteGraspSamples(dir / "vr.h5", all);
+  run("handpose-train", {"--data", (dir / "vr.h5").string(), "--network", "vr-combined", "--out", (dir / "model").string(),
+                         "--epochs", "1", "--lstm-hidden", "12", "--sequence-length", "8", "--dense", "8", "--quiet"});
+  std::ostringstream templates;
+  templates << "dof_names = ['root_rz', 'index_mcp_ry', 'thumb_cmc_ry']\nwraps = [1, 0, 0]\n[poses]\n";
+  for (std::size_t c = 0; c < all.class_names.size(); ++c)
+    templates << all.class_names[c] << " = [" << 0.9 * double(c) - 2.0 << ", " << 0.2 * double(c) << ", " << 0.5 - 0.1 * double(c) << "]\n";
+  testing::WriteText(dir / "templates.toml", templates.str());
+  run("handpose-export", {"--model", (dir / "model").string(), "--checkpoint", "last", "--out", (dir / "vr.hprt").string(),
+                          "--grasp-templates", (dir / "templates.toml").string(), "--quiet"});
+  const GraspModelData data = GraspModelData::FromFile(ReadRuntimeFile((dir / "vr.hprt").string()));
+  ASSERT_EQ(data.num_channels(), 27);
+  const int classes = static_cast<int>(data.class_names.size());
+  // The recordings' rows in order, limited for time; a reset (-1) before every trial.
+  const std::int64_t rows = std::min<std::int64_t>(all.size(), 4000);
+  int trials = 0;
+  {
+    std::ofstream out(dir / "samples.bin", std::ios::binary);
+    for (std::int64_t i = 0; i < rows; ++i) {
+      if (i == 0 || all.trial[std::size_t(i)] != all.trial[std::size_t(i - 1)]) {
+        Put<std::int32_t>(out, -1);
+        ++trials;
+      }
+      Put<std::int32_t>(out, 27);
+      for (int d = 0; d < 24; ++d) Put<float>(out, all.vr_hand(i, d));
+      for (int d = 0; d < 3; ++d) Put<float>(out, all.vr_gaze(i, d));
+    }
+  }
+  EXPECT_GE(trials, 2);
+  for (const char* mode : {"windowed", "streaming"}) {
+    const auto r = RunClient({"predict", (dir / "vr.hprt").string(), mode, (dir / "samples.bin").string(), (dir / "out.bin").string()});
+    ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+    EXPECT_NE(r.out.find("vr_layout hand gaze 27"), std::string::npos) << r.out;
+    StreamingPredictor cxx(std::make_shared<const GraspModel>(data),
+                           std::string(mode) == "windowed" ? PredictionMode::kWindowed : PredictionMode::kStreaming);
+    Reader in(dir / "out.bin");
+    int mismatches = 0, ok = 0;
+    std::vector<int> best_count(static_cast<std::size_t>(classes), 0);
+    std::vector<float> sample(27), like(static_cast<std::size_t>(classes));
+    std::vector<double> pose(3);
+    for (std::int64_t i = 0; i < rows; ++i) {
+      if (i == 0 || all.trial[std::size_t(i)] != all.trial[std::size_t(i - 1)]) cxx.Reset();
+      for (int d = 0; d < 24; ++d) sample[std::size_t(d)] = all.vr_hand(i, d);
+      for (int d = 0; d < 3; ++d) sample[std::size_t(24 + d)] = all.vr_gaze(i, d);
+      const Status st = cxx.Update(sample.data(), 27, like.data());
+      ASSERT_EQ(st, Status::kOk) << "row " << i << ": " << cxx.last_error();
+      ASSERT_EQ(cxx.GraspPose(pose.data()), Status::kOk);
+      ASSERT_EQ(in.Get<std::int32_t>(), 0) << mode << " row " << i;
+      for (int c = 0; c < classes; ++c) {
+        const float v = in.Get<float>();
+        if (std::memcmp(&v, &like[std::size_t(c)], sizeof(float)) != 0) ++mismatches;
+      }
+      const int best = in.Get<std::int32_t>();
+      EXPECT_EQ(best, int(std::max_element(like.begin(), like.end()) - like.begin()));
+      ++best_count[std::size_t(std::clamp(best, 0, classes - 1))];
+      for (int d = 0; d < 3; ++d) {
+        const double v = in.Get<double>();
+        if (std::memcmp(&v, &pose[std::size_t(d)], sizeof(double)) != 0) ++mismatches;
+      }
+      ++ok;
+    }
+    EXPECT_TRUE(in.AtEnd());
+    EXPECT_EQ(ok, rows);
+    EXPECT_EQ(mismatches, 0) << mode;
+    std::cout << "[ csharp ] " << mode << ": " << rows << " VR rows, " << trials << " trials, " << classes << " classes\n";
+  }
+}
+
 // The C ABI's own status and message for a call made here with the same arguments.
 struct Expected {
   std::string type;
@@ -482,6 +578,7 @@ TEST(CSharpClient, HandRigMatchesRotationMatrices) {
   EXPECT_NE(r.out.find("flexion_to_palm ok"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("above_screen_is_up ok"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("expected a mirroring map"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("layout True True"), std::string::npos) << r.out;
 }
 
 }  // namespace
