@@ -157,6 +157,7 @@ static class Client
         Case("load_missing", () => Model.Load(Path.Combine(dir, "missing.hprt")));
         Case("load_null_path", () => Model.Load((string)null));
         Case("load_null_bytes", () => Model.Load((byte[])null));
+        Case("load_empty_bytes", () => Model.Load(new byte[0]));
         Case("load_truncated", () => Model.Load(Path.Combine(dir, "truncated.hprt")));
         Case("load_corrupted", () => Model.Load(Path.Combine(dir, "corrupted.hprt")));
         Case("load_corrupted_memory", () => Model.Load(File.ReadAllBytes(Path.Combine(dir, "corrupted.hprt"))));

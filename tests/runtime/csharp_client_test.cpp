@@ -430,6 +430,8 @@ TEST(CSharpClient, BadInputGivesTheRuntimesErrorAsAManagedException) {
   want["load_missing"] = FromC(hp_model_load((dir / "missing.hprt").c_str(), &tmp));
   want["load_null_path"] = FromC(hp_model_load(nullptr, &tmp));
   want["load_null_bytes"] = FromC(hp_model_load_memory(nullptr, 0, &tmp));
+  const unsigned char one_byte = 0;
+  want["load_empty_bytes"] = FromC(hp_model_load_memory(&one_byte, 0, &tmp));
   want["load_truncated"] = FromC(hp_model_load((dir / "truncated.hprt").c_str(), &tmp));
   want["load_corrupted"] = FromC(hp_model_load((dir / "corrupted.hprt").c_str(), &tmp));
   {
@@ -511,6 +513,7 @@ TEST(CSharpClient, BadInputGivesTheRuntimesErrorAsAManagedException) {
   for (const char* c : {"load_missing", "load_truncated", "load_corrupted", "load_not_a_model"})
     EXPECT_NE(want[c].status, 0) << c;
   EXPECT_EQ(want["load_truncated"].status, HP_ERR_TRUNCATED);
+  EXPECT_NE(want["load_empty_bytes"].status, HP_ERR_ARGUMENT);
   EXPECT_EQ(want["load_corrupted"].status, HP_ERR_CHECKSUM);
   EXPECT_EQ(want["update_six_contacts"].status, HP_ERR_INPUT);
 }

@@ -80,9 +80,13 @@ namespace Handpose.Runtime
         {
             ModelHandle handle;
             Status status;
-            fixed (byte* p = data) status = NativeMethods.hp_model_load_memory(p, (UIntPtr)(data == null ? 0 : data.Length), out handle);
+            // fixed gives null for an empty array; the runtime then reports a truncated file, not a null argument.
+            byte[] pinned = data != null && data.Length == 0 ? OneByte : data;
+            fixed (byte* p = pinned) status = NativeMethods.hp_model_load_memory(p, (UIntPtr)(data == null ? 0 : data.Length), out handle);
             return FromLoad(status, handle);
         }
+
+        private static readonly byte[] OneByte = new byte[1];
 
         private static Model FromLoad(Status status, ModelHandle handle)
         {
