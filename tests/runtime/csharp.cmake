@@ -31,6 +31,7 @@ if(TARGET test_runtime_native_packaging)
     HANDPOSE_RUNTIME_SO="$<TARGET_FILE:handpose_runtime_shared>"
     HANDPOSE_RUNTIME_PORTABLE_SO="${portable_so}"
     HANDPOSE_UNITY_PACKAGE="${HANDPOSE_UNITY_PACKAGE}"
+    HANDPOSE_RUNTIME_HEADER="${PROJECT_SOURCE_DIR}/lib/runtime/include/handpose_runtime.h"
     $<$<BOOL:${HANDPOSE_SANITIZERS}>:HANDPOSE_SANITIZED_BUILD=1>)
 endif()
 # The Unity package's scripts type-check against compile-only UnityEngine stand-ins

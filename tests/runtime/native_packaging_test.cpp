@@ -3,6 +3,7 @@
 // that the Unity package ships needs only libc and libm, both export only the hp_* C ABI,
 // and the assembled Unity package holds the binding and that library.
 #include <algorithm>
+#include <regex>
 #include <set>
 #include <sstream>
 
@@ -43,18 +44,25 @@ std::set<std::string> Needed(const std::string& so) {
   return needed;
 }
 
+// The functions handpose_runtime.h declares (HP_API ... hp_name(...);).
+std::set<std::string> HeaderFunctions() {
+  const std::string text = testing::ReadText(HANDPOSE_RUNTIME_HEADER);
+  const std::regex decl(R"(HP_API\s+[^;#]*?\b(hp_\w+)\s*\()");
+  std::set<std::string> names;
+  for (auto it = std::sregex_iterator(text.begin(), text.end(), decl); it != std::sregex_iterator(); ++it)
+    names.insert((*it)[1].str());
+  return names;
+}
+
+// Exactly the header's functions are exported, nothing else.
 void ExpectOnlyTheCAbi(const std::string& so) {
   const auto r = testing::RunProcess({"/usr/bin/nm", "-D", "--defined-only", so});
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  int hp = 0;
-  for (const auto& l : Lines(r.out)) {
-    const std::string sym = l.substr(l.rfind(' ') + 1);
-    if (sym.rfind("hp_", 0) == 0)
-      ++hp;
-    else
-      ADD_FAILURE() << so << " exports " << sym;
-  }
-  EXPECT_EQ(hp, 25) << so;  // the functions of handpose_runtime.h
+  std::set<std::string> exported;
+  for (const auto& l : Lines(r.out)) exported.insert(l.substr(l.rfind(' ') + 1));
+  const auto declared = HeaderFunctions();
+  EXPECT_GE(declared.size(), 20u) << "header parse";
+  EXPECT_EQ(exported, declared) << so;
 }
 
 #ifdef HANDPOSE_SANITIZED_BUILD
