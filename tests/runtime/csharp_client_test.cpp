@@ -118,71 +118,91 @@ const Exported& GetExported() {
   return *e;
 }
 
-TEST(CSharpClient, EstimatesLikeTheCxxRuntimeOnAnExportedModel) {
-  HANDPOSE_REQUIRE_MONO();
-  const Exported& e = GetExported();
-  if (!e.skip.empty()) GTEST_SKIP() << e.skip;
-  testing::TempDir dir;
-  // The session's frames; a reset halfway (the labels are forgotten: the next frame relabels).
-  const std::size_t reset_at = e.frames.size() / 2;
+struct EstimationComparison {
+  int ok = 0, relabels = 0, relabels_mid_trial = 0, pose_mismatch = 0, info_mismatch = 0;
+  bool complete = false;
+};
+
+// Runs the C# client with `csharp_model` over the session's frames (a reset before frame
+// reset_at) and compares every frame with the C++ runtime on the exported model.
+EstimationComparison CompareEstimation(const Exported& e, const fs::path& csharp_model, const fs::path& dir,
+                                       std::size_t reset_at) {
+  EstimationComparison c;
   {
     std::ofstream out(dir / "frames.bin", std::ios::binary);
     for (std::size_t i = 0; i < e.frames.size(); ++i) {
       if (i == reset_at) Put<std::int32_t>(out, -1);
       Put<std::int32_t>(out, static_cast<std::int32_t>(e.frames[i].size()));
-      for (const auto& c : e.frames[i]) {
-        Put<std::int64_t>(out, c.id);
-        Put<double>(out, c.x);
-        Put<double>(out, c.y);
+      for (const auto& k : e.frames[i]) {
+        Put<std::int64_t>(out, k.id);
+        Put<double>(out, k.x);
+        Put<double>(out, k.y);
       }
     }
   }
-  const auto r = RunClient({"estimate", e.model.string(), (dir / "frames.bin").string(), (dir / "out.bin").string()});
-  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
-
+  const auto r = RunClient({"estimate", csharp_model.string(), (dir / "frames.bin").string(), (dir / "out.bin").string()});
+  EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
+  if (r.exit_code != 0) return c;
   StreamingEstimator cxx(std::make_shared<const EstimationModel>(EstimationModelData::FromFile(ReadRuntimeFile(e.model.string()))));
   const int n = cxx.model().num_dofs();
-  EXPECT_EQ(n, 48);
   Reader in(dir / "out.bin");
-  ASSERT_EQ(in.Get<std::int32_t>(), n);
+  EXPECT_EQ(in.Get<std::int32_t>(), n);
   std::vector<double> pose(static_cast<std::size_t>(n), 0.0);
-  int ok = 0, relabels = 0, relabels_mid_trial = 0, pose_mismatch = 0, info_mismatch = 0;
   for (std::size_t i = 0; i < e.frames.size(); ++i) {
     if (i == reset_at) cxx.Reset();
     const auto& f = e.frames[i];
     FrameInfo info;
     const Status s = cxx.Update(f.data(), static_cast<int>(f.size()), pose.data(), &info);
-    ASSERT_EQ(in.Get<std::int32_t>(), static_cast<int>(s)) << "frame " << i;
+    const int status = in.Get<std::int32_t>();
     const int num = in.Get<std::int32_t>(), relabelled = in.Get<std::int32_t>(), candidates = in.Get<std::int32_t>(),
               since = in.Get<std::int32_t>();
     const double confidence = in.Get<double>(), distance = in.Get<double>();
-    if (num != info.num_contacts || relabelled != (info.relabelled ? 1 : 0) || candidates != info.candidates ||
-        since != info.frames_since_relabel || std::memcmp(&confidence, &info.confidence, sizeof(double)) != 0 ||
+    if (status != static_cast<int>(s) || num != info.num_contacts || relabelled != (info.relabelled ? 1 : 0) ||
+        candidates != info.candidates || since != info.frames_since_relabel ||
+        std::memcmp(&confidence, &info.confidence, sizeof(double)) != 0 ||
         std::memcmp(&distance, &info.label_distance_sq, sizeof(double)) != 0)
-      ++info_mismatch;
-    for (int c = 0; c < 5; ++c)
-      if (in.Get<std::int32_t>() != info.finger[std::size_t(c)]) ++info_mismatch;
+      ++c.info_mismatch;
+    for (int k = 0; k < 5; ++k)
+      if (in.Get<std::int32_t>() != info.finger[std::size_t(k)]) ++c.info_mismatch;
     for (int d = 0; d < n; ++d) {
       const double v = in.Get<double>();
-      if (std::memcmp(&v, &pose[std::size_t(d)], sizeof(double)) != 0) {
-        if (pose_mismatch++ < 5) ADD_FAILURE() << "frame " << i << " dof " << d << ": C# " << v << ", C++ " << pose[std::size_t(d)];
-      }
+      if (std::memcmp(&v, &pose[std::size_t(d)], sizeof(double)) != 0) ++c.pose_mismatch;
     }
-    if (s == Status::kOk) ++ok;
+    if (s == Status::kOk) ++c.ok;
     if (info.relabelled) {
-      ++relabels;
-      if (i > 0 && i != reset_at && !e.frames[i - 1].empty()) ++relabels_mid_trial;
+      ++c.relabels;
+      if (i > 0 && i != reset_at && !e.frames[i - 1].empty()) ++c.relabels_mid_trial;
     }
   }
-  EXPECT_TRUE(in.AtEnd());
-  EXPECT_EQ(pose_mismatch, 0);
-  EXPECT_EQ(info_mismatch, 0);
-  EXPECT_GT(ok, 100);
+  c.complete = in.AtEnd();
+  return c;
+}
+
+TEST(CSharpClient, EstimatesLikeTheCxxRuntimeOnAnExportedModel) {
+  HANDPOSE_REQUIRE_MONO();
+  const Exported& e = GetExported();
+  if (!e.skip.empty()) GTEST_SKIP() << e.skip;
+  testing::TempDir dir;
+  // A reset halfway: the labels are forgotten, the next frame relabels.
+  const std::size_t reset_at = e.frames.size() / 2;
+  const EstimationComparison c = CompareEstimation(e, e.model, dir.path(), reset_at);
+  EXPECT_TRUE(c.complete);
+  EXPECT_EQ(c.pose_mismatch, 0);
+  EXPECT_EQ(c.info_mismatch, 0);
+  EXPECT_GT(c.ok, 100);
   // Labels are recomputed where the data bring a new contact id (not only after empty frames).
-  EXPECT_GT(relabels_mid_trial, 3) << relabels << " relabels";
-  EXPECT_LT(relabels, ok / 2);
-  std::cout << "[ csharp ] " << e.frames.size() << " frames, " << ok << " poses, " << relabels << " relabels ("
-            << relabels_mid_trial << " on a new contact within a touch sequence)\n";
+  EXPECT_GT(c.relabels_mid_trial, 3) << c.relabels << " relabels";
+  EXPECT_LT(c.relabels, c.ok / 2);
+  std::cout << "[ csharp ] " << e.frames.size() << " frames, " << c.ok << " poses, " << c.relabels << " relabels ("
+            << c.relabels_mid_trial << " on a new contact within a touch sequence)\n";
+  // The comparison sees a difference of one ulp-scale change: the same model with one
+  // coefficient of DOF 10 changed by 1e-12 relative gives other poses.
+  EstimationModelData changed = EstimationModelData::FromFile(ReadRuntimeFile(e.model.string()));
+  changed.coefficients(10, 0) *= 1.0 + 1e-12;
+  WriteRuntimeFile((dir / "changed.hprt").string(), changed.ToFile());
+  const EstimationComparison control = CompareEstimation(e, dir / "changed.hprt", dir.path(), reset_at);
+  EXPECT_TRUE(control.complete);
+  EXPECT_GE(control.pose_mismatch, c.ok) << "a changed model must change DOF 10 in every posed frame";
 }
 
 GraspModelData VrModel() {
