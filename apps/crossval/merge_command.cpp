@@ -1,15 +1,7 @@
 #include "merge_command.hpp"
 
-#include <algorithm>
-#include <set>
-
-#include <fmt/format.h>
-
-#include "grasp_report_options.hpp"
 #include "handpose/core/error.hpp"
-#include "handpose/core/logging.hpp"
-#include "handpose/eval/fold_output.hpp"
-#include "handpose/eval/grasp_report.hpp"
+#include "handpose/experiment/merge.hpp"
 
 namespace handpose::crossval {
 namespace {
@@ -17,69 +9,64 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-struct MergeConfig {
+struct MergeCli {
   std::vector<std::string> fold_dirs;
-  std::string report, title, thesis_table;
-  bool no_figures = false;
+  std::string report, run_dir, title, thesis_table;
+  bool no_figures = false, allow_incomplete = false;
 };
 
-void Run(const MergeConfig& cfg, cli::RunContext& ctx) {
-  std::vector<eval::FoldOutput> folds;
-  std::set<int> seen;
-  for (const auto& d : cfg.fold_dirs) {
-    // A folder of fold folders (REPORT/folds) is accepted too.
-    std::vector<fs::path> dirs;
-    if (!eval::FoldComplete(d) && fs::is_directory(d) && !fs::exists(fs::path(d) / "fold.json")) {
-      for (const auto& e : fs::directory_iterator(d))
-        if (e.is_directory()) dirs.push_back(e.path());
-      std::sort(dirs.begin(), dirs.end());
-    } else {
-      dirs.push_back(d);
-    }
-    for (const auto& dir : dirs) {
-      folds.push_back(eval::ReadFoldOutput(dir));
-      if (!seen.insert(folds.back().index).second)
-        throw InputError::At(dir.string(), "fold.json", "each fold index once", fmt::format("fold {} twice", folds.back().index));
-    }
+void Run(const MergeCli& cli, cli::RunContext& ctx) {
+  experiment::MergeOptions o;
+  for (const auto& d : cli.fold_dirs) {
+    if (!fs::is_directory(d)) throw InputError::At(d, "", "a fold folder (REPORT/folds/fold-NN-NAME with its DONE marker)", "a file");
+    o.fold_dirs.emplace_back(d);
   }
-  if (folds.empty()) throw UsageError("merge: no fold folders given");
-  eval::GraspReportOptions o = ReportOptionsFromJson(folds.front().info.value("report", json::object()));
-  if (!cfg.title.empty()) o.title = cfg.title;
-  if (!cfg.thesis_table.empty()) o.thesis_table = cfg.thesis_table;
-  if (cfg.no_figures) o.figures = false;
-  o.config_toml = ctx.config_toml();
-  Provenance prov = ctx.MakeProvenance();
-  o.provenance = prov.ToJson();
-  o.provenance["fold_dirs"] = cfg.fold_dirs;
-  std::sort(folds.begin(), folds.end(), [](const auto& a, const auto& b) { return a.index < b.index; });
-  const json r = eval::WriteGraspReport(folds, o, cfg.report);
-  LogInfo("merged {} folds into {}", folds.size(), cfg.report);
-  ctx.summary()["folds"] = folds.size();
-  for (const auto& n : r["networks"])
-    ctx.summary()["mean_error"][n.get<std::string>()] = r["results"][n.get<std::string>()]["mean_error"];
-  ctx.AddOutput("report", (fs::path(cfg.report) / "report.md").string());
-  ctx.AddOutput("results", (fs::path(cfg.report) / "results.json").string());
+  // The run's folder: given, else the one holding the fold folders (RUN/folds/fold-NN-NAME), else --report.
+  if (!cli.run_dir.empty()) {
+    o.run_dir = cli.run_dir;
+  } else if (!o.fold_dirs.empty()) {
+    const fs::path first = fs::absolute(o.fold_dirs.front()).lexically_normal();
+    const fs::path up = first.filename() == "folds" ? first.parent_path() : first.parent_path().parent_path();
+    o.run_dir = fs::exists(first / "run.json") ? first : up;
+  } else {
+    o.run_dir = cli.report;
+  }
+  o.report = cli.report;
+  o.allow_incomplete = cli.allow_incomplete;
+  o.title = cli.title;
+  o.thesis_table = cli.thesis_table;
+  o.no_figures = cli.no_figures;
+  const json r = experiment::Merge(o);
+  ctx.summary()["folds"] = r.contains("folds") ? json(r["folds"].size()) : r["experiment"]["folds"];
+  if (r.contains("networks"))
+    for (const auto& n : r["networks"]) ctx.summary()["mean_error"][n.get<std::string>()] = r["results"][n.get<std::string>()]["mean_error"];
+  ctx.AddOutput("report", (fs::path(cli.report) / "report.md").string());
+  ctx.AddOutput("results", (fs::path(cli.report) / "results.json").string());
 }
 
 }  // namespace
 
 cli::CommandSpec MergeCommand() {
-  static MergeConfig cfg;
+  static MergeCli cli;
   cli::CommandSpec spec;
   spec.name = "merge";
-  spec.summary = "Combine finished fold folders of `grasp --fold K` into one report.";
+  spec.summary = "Combine the finished folds of a `grasp` or `estimation` run (--fold K, Slurm arrays) into its report.";
   spec.description =
-      "Reads each FOLD_DIR (REPORT/folds/fold-NN-NAME with its DONE marker, or a folder of them), checks that they "
-      "share networks and classes and that no fold index repeats, and writes the same report a single run writes.";
-  spec.example = "handpose-crossval merge reports/table-6.3/folds/fold-* --report reports/table-6.3";
+      "Reads the run's folds.json and run.json (in --run, by default the folder holding the fold folders, else "
+      "--report), checks that every planned fold has finished (an error naming each one missing, unless "
+      "--allow-incomplete, which the report states in its first line), and writes the report the all-in-one run "
+      "writes: the same results.json, report.md, config.toml and the run's provenance.";
+  spec.example = "handpose-crossval merge --report reports/table-6.3";
   spec.add_options = [](CLI::App& app) {
-    app.add_option("fold_dirs", cfg.fold_dirs, "Fold folders (or folders of them)")->required()->check(cli::ExistingPath());
-    app.add_option("--report", cfg.report, "Output folder")->required();
-    app.add_option("--title", cfg.title, "Report title (default: the folds' own)");
-    app.add_option("--thesis-table", cfg.thesis_table, "Thesis table to compare with (default: the folds' own)");
-    app.add_flag("--no-figures", cfg.no_figures, "Tables and results.json only (no gnuplot needed)");
+    app.add_option("fold_dirs", cli.fold_dirs, "Fold folders (or folders of them); default: the planned ones")->check(cli::ExistingPath());
+    cli::PathOption(app.add_option("--report", cli.report, "Output folder")->required());
+    cli::PathOption(app.add_option("--run", cli.run_dir, "The run's folder (folds.json, run.json); default: see above"));
+    app.add_flag("--allow-incomplete", cli.allow_incomplete, "Merge the finished folds even if some are missing");
+    app.add_option("--title", cli.title, "Report title (default: the run's)");
+    app.add_option("--thesis-table", cli.thesis_table, "Thesis table to compare with (default: the run's)");
+    app.add_flag("--no-figures", cli.no_figures, "Tables and results.json only (no gnuplot needed)");
   };
-  spec.run = [](cli::RunContext& ctx) { Run(cfg, ctx); };
+  spec.run = [](cli::RunContext& ctx) { Run(cli, ctx); };
   return spec;
 }
 

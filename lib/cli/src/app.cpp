@@ -1,6 +1,7 @@
 #include "handpose/cli/app.hpp"
 
 #include <csignal>
+#include <cstdlib>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -27,6 +28,10 @@ Provenance RunContext::MakeProvenance() const {
   return p;
 }
 
+CLI::Option* PathOption(CLI::Option* option) { return option->type_name("PATH"); }
+
+bool IsPathOption(const CLI::Option& option) { return option.get_type_name().rfind("PATH", 0) == 0; }
+
 CLI::Validator ExistingPath() {
   return CLI::Validator(
       [](std::string& path) -> std::string {
@@ -47,10 +52,21 @@ extern "C" void HandleSignal(int sig) {
   RequestInterrupt();
 }
 
+// Inside a Slurm task the allocation says how many CPUs the task has.
+int DefaultThreads() {
+  if (const char* v = std::getenv("SLURM_CPUS_PER_TASK")) {
+    char* end = nullptr;
+    const long n = std::strtol(v, &end, 10);
+    if (end != v && *end == '\0' && n >= 1 && n <= 256) return static_cast<int>(n);
+  }
+  return 1;
+}
+
 void AddCommonOptions(CLI::App& app, CommonOptions* common) {
   app.add_flag("--json", common->json, "Print the run's summary as one JSON object on stdout");
   app.add_option("--seed", common->seed, "Random seed (same inputs + seed => same numbers)")->capture_default_str();
-  app.add_option("--threads", common->threads, "Threads this process may use")
+  common->threads = DefaultThreads();
+  app.add_option("--threads", common->threads, "Threads this process may use (default: $SLURM_CPUS_PER_TASK in a Slurm task, else 1)")
       ->check(CLI::Range(1, 256))
       ->capture_default_str();
   app.add_option("--log-level", common->log_level, "trace|debug|info|warn|error|off")
@@ -69,8 +85,19 @@ std::string JoinArgs(int argc, char** argv) {
   return s;
 }
 
-std::string HelpFooter(const CommandSpec& spec, const std::string& tool) {
-  std::string footer;
+// A subcommand's --help lists the tool's own options too: they apply after the subcommand as well.
+std::string CommonOptionsHelp(const CLI::App& app) {
+  std::string s = "\nOptions of the tool (also accepted after the subcommand):\n";
+  for (const CLI::Option* op : app.get_options()) {
+    if (op->get_lnames().empty() || op->get_lnames().front() == "help") continue;
+    const std::string type = op->get_type_size() == 0 ? "" : " " + op->get_type_name();
+    s += fmt::format("  {:<32}{}\n", "--" + op->get_lnames().front() + type, op->get_description());
+  }
+  return s;
+}
+
+std::string HelpFooter(const CommandSpec& spec, const std::string& tool, const std::string& common = "") {
+  std::string footer = common;
   if (!spec.example.empty()) footer += "\nExample:\n  " + spec.example + "\n";
   footer += fmt::format(
       "\nEvery option can also be set in a TOML file given with --config (keys are the option names\n"
@@ -110,7 +137,7 @@ class AppRunner {
       for (const CommandSpec& c : commands) {
         CLI::App* sub = app.add_subcommand(c.name, c.summary);
         sub->description(c.description.empty() ? c.summary : c.description);
-        sub->footer(HelpFooter(c, tool + " " + c.name));
+        sub->footer(HelpFooter(c, tool + " " + c.name, CommonOptionsHelp(app)));
         sub->fallthrough();
         if (c.add_options) c.add_options(*sub);
         subs.push_back(sub);

@@ -1,10 +1,12 @@
 #include "toml_config.hpp"
 
+#include <filesystem>
 #include <sstream>
 
 #include <fmt/format.h>
 #include <toml++/toml.h>
 
+#include "handpose/cli/app.hpp"
 #include "handpose/core/error.hpp"
 
 namespace handpose::cli::internal {
@@ -79,8 +81,10 @@ std::vector<CLI::ConfigItem> TomlConfig::from_config(std::istream& input) const 
 
   // Keys apply to the root app, or to the subcommand being run; a table named
   // after that subcommand is accepted too.
+  // Subcommands may nest (handpose-crossval plan grasp): the innermost one being run.
   CLI::App* selected = nullptr;
-  for (CLI::App* sub : root_->get_subcommands()) selected = sub;
+  for (CLI::App* app = root_; !app->get_subcommands().empty();) selected = app = app->get_subcommands().back();
+  const std::filesystem::path config_dir = std::filesystem::path(file).parent_path();
 
   std::vector<CLI::ConfigItem> items;
   auto emit = [&](CLI::App* target, const std::string& key, const toml::node& value) {
@@ -92,13 +96,17 @@ std::vector<CLI::ConfigItem> TomlConfig::from_config(std::istream& input) const 
     if (op == nullptr) ThrowUnknown(file, key, target);
     if (op->get_lnames().front() == "config") throw ConfigError(where + ": a config file cannot name another");
     CLI::ConfigItem item;
-    if (target != root_) item.parents = {target->get_name()};
+    for (CLI::App* app = target; app != nullptr && app != root_; app = app->get_parent())
+      item.parents.insert(item.parents.begin(), app->get_name());
     item.name = op->get_lnames().front();
     if (const toml::array* arr = value.as_array()) {
       for (const toml::node& element : *arr) item.inputs.push_back(ScalarToString(element, where));
     } else {
       item.inputs.push_back(ScalarToString(value, where));
     }
+    if (IsPathOption(*op) && !config_dir.empty())
+      for (std::string& input : item.inputs)
+        if (!input.empty() && std::filesystem::path(input).is_relative()) input = (config_dir / input).lexically_normal().string();
     items.push_back(std::move(item));
   };
 

@@ -22,7 +22,7 @@ struct CommonOptions {
   std::string config_path;     // --config FILE.toml
   bool json = false;           // --json: one JSON object on stdout at the end
   std::uint64_t seed = 1;      // --seed
-  int threads = 1;             // --threads (intra-process thread budget)
+  int threads = 1;             // --threads (intra-process thread budget; $SLURM_CPUS_PER_TASK in a Slurm task)
   std::string log_level = "info";
   bool quiet = false;          // --quiet: warnings and errors only, no progress
 };
@@ -64,5 +64,9 @@ int AppMain(int argc, char** argv, const std::string& tool, const std::string& d
 
 // Helpers for options: an existing file / an output path whose folder can be created.
 CLI::Validator ExistingPath();
+// Marks a file or folder option: a relative path in a --config file is taken relative to
+// that file's folder (not the working directory), so a config works from anywhere.
+CLI::Option* PathOption(CLI::Option* option);
+bool IsPathOption(const CLI::Option& option);
 
 }  // namespace handpose::cli
