@@ -23,13 +23,15 @@ void Run(PlanCli& cli, cli::RunContext& ctx) {
   if (cli.grasp_app->parsed()) {
     experiment::GraspOptions o = cli.grasp;
     TakeContext(ctx, &o);
-    o.tool = ctx.tool() == "handpose-crossval plan" ? "handpose-crossval grasp" : ctx.tool();
+    o.tool = "handpose-crossval grasp";  // the run planned, as its fold processes name it
     o.figures = !cli.no_figures;
+    o.config_toml = experiment::PlannedRunConfigToml(o.config_toml, "grasp");
     plan = experiment::PlanGrasp(o);
   } else if (cli.estimation_app->parsed()) {
     experiment::EstimationOptions o = cli.estimation;
     TakeContext(ctx, &o);
     o.tool = "handpose-crossval estimation";
+    o.config_toml = experiment::PlannedRunConfigToml(o.config_toml, "estimation");
     plan = experiment::PlanEstimation(o);
   } else {
     throw UsageError("plan: name the experiment: plan grasp ... or plan estimation ...");

@@ -1,9 +1,12 @@
 // The real handpose-crossval binary: grasp / merge with the non-neural centroid network (no
 // libtorch needed): usage errors, a full run, one-fold runs with DONE markers that a rerun
 // skips, merge equal to the single run, parallel fold processes, and the task-grouping mode.
+// plan / merge against folds.json, --help, and config paths relative to the config file.
 // Only the single run renders figures (each PNG checked); the others pass --no-figures, since
 // gnuplot dominates the run time of these small cases.
+#include <cstdlib>
 #include <filesystem>
+#include <regex>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -56,6 +59,10 @@ TEST_F(CrossvalCli, UsageErrors) {
   r = RunApp("handpose-crossval", {"merge", P("samples.h5"), "--report", P("m")});
   EXPECT_EQ(r.exit_code, 1) << r.err;
   EXPECT_NE(r.err.find("DONE"), std::string::npos) << r.err;
+  // The subcommand's help lists the tool's options it accepts too.
+  r = RunApp("handpose-crossval", {"grasp", "--help"});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  for (const char* o : {"--threads", "--seed", "--jobs", "--fold", "--config"}) EXPECT_NE(r.out.find(o), std::string::npos) << o;
 }
 
 TEST_F(CrossvalCli, FoldsSkipResumeMergeAndJobs) {
@@ -152,6 +159,112 @@ TEST_F(CrossvalCli, TaskGroupingMode) {
   EXPECT_EQ(res["extra"]["dropped_classes"], (json{"grasp6"}));
   EXPECT_TRUE(fs::exists(dir_ / "tasks" / "stage1" / "report" / "results.json"));
   EXPECT_EQ(Results(dir_ / "tasks" / "stage1" / "report")["classes"].size(), 6u);
+}
+
+TEST_F(CrossvalCli, PlanThenFoldsThenMergeChecksThePlan) {
+  // A config with a [grasp] table serves `plan grasp` as it serves `grasp`.
+  testing::WriteText(dir_ / "run.toml", "[grasp]\nsplit = \"subject\"\nnetworks = [\"centroid\"]\nno-figures = true\n");
+  auto r = RunApp("handpose-crossval", {"plan", "grasp", "--config", P("run.toml"), "--data", P("samples.h5"), "--report", P("p"), "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const json plan = json::parse(r.out);
+  EXPECT_EQ(plan["num_folds"], 3);
+  ASSERT_EQ(plan["plan"]["folds"].size(), 3u);
+  EXPECT_EQ(plan["plan"]["folds"][1]["name"], "s2");
+  const auto cmd = plan["plan"]["fold_command"].get<std::vector<std::string>>();
+  EXPECT_EQ(std::count(cmd.begin(), cmd.end(), "env"), 1) << plan.dump();
+  EXPECT_TRUE(fs::exists(dir_ / "p" / "folds.json"));
+  EXPECT_FALSE(fs::exists(dir_ / "p" / "folds"));  // nothing ran
+  r = RunApp("handpose-crossval", {"plan", "grasp", "--config", P("run.toml"), "--data", P("samples.h5"), "--report", P("p")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.out, "3 folds: s1 s2 s3\n");
+  // Folds 0 and 2 as a Slurm array would run them ($SLURM_ARRAY_TASK_ID), with the threads of the task.
+  for (const char* k : {"0", "2"}) {
+    ::setenv("SLURM_ARRAY_TASK_ID", k, 1);
+    ::setenv("SLURM_CPUS_PER_TASK", "3", 1);
+    r = RunApp("handpose-crossval", {"grasp", "--config", P("run.toml"), "--data", P("samples.h5"), "--report", P("p"), "--fold", "env"});
+    ::unsetenv("SLURM_ARRAY_TASK_ID");
+    ::unsetenv("SLURM_CPUS_PER_TASK");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+  }
+  EXPECT_EQ(json::parse(testing::ReadText(dir_ / "p" / "folds" / "fold-02-s3" / "fold.json"))["info"]["threads"], 3);
+  EXPECT_TRUE(fs::exists(dir_ / "p" / "folds" / "fold-00-s1" / "log.txt"));
+  // A missing fold is an error naming it; --allow-incomplete merges and says so first.
+  r = RunApp("handpose-crossval", {"merge", "--report", P("p")});
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_NE(r.err.find("s2 ("), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("s1 ("), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir_ / "p" / "results.json"));
+  r = RunApp("handpose-crossval", {"merge", "--report", P("p"), "--allow-incomplete"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(testing::ReadText(dir_ / "p" / "report.md").rfind("**Incomplete report", 0), 0u);
+  // The last fold, then the full merge equals the all-in-one run.
+  r = RunApp("handpose-crossval", {"grasp", "--config", P("run.toml"), "--data", P("samples.h5"), "--report", P("p"), "--fold", "1"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  r = RunApp("handpose-crossval", {"merge", "--report", P("p")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  r = RunApp("handpose-crossval", {"grasp", "--config", P("run.toml"), "--data", P("samples.h5"), "--report", P("one")});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const json merged = Results(dir_ / "p"), one = Results(dir_ / "one");
+  EXPECT_EQ(merged["results"], one["results"]);
+  EXPECT_EQ(merged["provenance"]["inputs"], one["provenance"]["inputs"]);
+  // The same configuration but for the output folder.
+  const auto other_report = [&](const std::string& c) { return std::regex_replace(c, std::regex("report = '[^']*'"), "report = 'R'"); };
+  EXPECT_EQ(other_report(merged["provenance"]["config_toml"]), other_report(one["provenance"]["config_toml"]));
+  EXPECT_EQ(other_report(testing::ReadText(dir_ / "p" / "config.toml")), other_report(testing::ReadText(dir_ / "one" / "config.toml")));
+  EXPECT_NE(testing::ReadText(dir_ / "p" / "config.toml").find("split = 'subject'"), std::string::npos);
+}
+
+// Paths in a config file are relative to its folder: the same config run from two working
+// directories gives the same numbers, and a configured path that does not exist is an error
+// (it used to fall back to the built-in training configs without a word; issues 14 and 17).
+TEST_F(CrossvalCli, ConfigPathsAreRelativeToTheConfigFile) {
+  const fs::path bin = fs::absolute(testing::BinDir());
+  ::setenv("HANDPOSE_BIN_DIR", bin.c_str(), 1);
+  fs::create_directories(dir_ / "cfg" / "train");
+  fs::create_directories(dir_ / "elsewhere");
+  // A build without libtorch refuses the network when planning.
+  const bool torch = RunApp("handpose-crossval", {"plan", "grasp", "--data", P("samples.h5"), "--split", "subject", "--networks",
+                                                  "gaze", "--report", P("probe")}).exit_code == 0;
+  std::string networks = "[\"centroid\"]";
+  if (torch) {
+    // A learning rate no built-in config has, to see that this file is the one used.
+    std::string gaze = testing::ReadText(testing::SourceDir() / "experiments" / "configs" / "train" / "gaze.toml");
+    gaze = std::regex_replace(gaze, std::regex("\nlearning_rate = [^\n]*"), "\nlearning_rate = 0.0123");
+    testing::WriteText(dir_ / "cfg" / "train" / "gaze.toml", gaze);
+    networks = "[\"centroid\", \"gaze\"]";
+  }
+  testing::WriteText(dir_ / "cfg" / "run.toml", "[grasp]\ndata = \"../samples.h5\"\ntrain-configs = \"train\"\nsplit = \"subject\"\n"
+                                                "epochs = 1\nno-figures = true\nnetworks = " + networks + "\n");
+  const fs::path cwd = fs::current_path();
+  const fs::path from[2] = {dir_ / "elsewhere", dir_ / "cfg"};
+  json results[2];
+  for (int i = 0; i < 2; ++i) {
+    const fs::path report = dir_ / ("from" + std::to_string(i));
+    fs::current_path(from[i]);
+    const auto r = RunApp("handpose-crossval", {"grasp", "--config", (dir_ / "cfg" / "run.toml").string(), "--report", report.string(), "--quiet"});
+    fs::current_path(cwd);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    results[i] = Results(report);
+  }
+  EXPECT_EQ(results[0]["results"], results[1]["results"]);
+  if (torch) {
+    // The configured file was used, not the built-in config.
+    const std::string used = results[0]["folds"][0]["info"]["networks"]["gaze"]["config_toml"];
+    EXPECT_NE(used.find("0.0123"), std::string::npos) << used;
+    EXPECT_EQ(results[0]["folds"][0]["info"]["networks"]["gaze"]["epochs"], 1);
+  }
+  // A configured folder that does not exist, and one without the network's file.
+  testing::WriteText(dir_ / "cfg" / "bad.toml", "[grasp]\ndata = \"../samples.h5\"\ntrain-configs = \"nope\"\nsplit = \"subject\"\nnetworks = [\"centroid\"]\n");
+  auto r = RunApp("handpose-crossval", {"grasp", "--config", (dir_ / "cfg" / "bad.toml").string(), "--report", P("bad")});
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_NE(r.err.find((dir_ / "cfg" / "nope").string()), std::string::npos) << r.err;
+  if (torch) {
+    r = RunApp("handpose-crossval", {"grasp", "--data", P("samples.h5"), "--split", "subject", "--networks", "hand",
+                                     "--train-configs", (dir_ / "cfg" / "train").string(), "--report", P("bad2")});
+    EXPECT_EQ(r.exit_code, 2) << r.err;
+    EXPECT_NE(r.err.find("hand.toml"), std::string::npos) << r.err;
+  }
+  ::unsetenv("HANDPOSE_BIN_DIR");
 }
 
 }  // namespace

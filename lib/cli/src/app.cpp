@@ -90,8 +90,10 @@ std::string CommonOptionsHelp(const CLI::App& app) {
   std::string s = "\nOptions of the tool (also accepted after the subcommand):\n";
   for (const CLI::Option* op : app.get_options()) {
     if (op->get_lnames().empty() || op->get_lnames().front() == "help") continue;
-    const std::string type = op->get_type_size() == 0 ? "" : " " + op->get_type_name();
-    s += fmt::format("  {:<32}{}\n", "--" + op->get_lnames().front() + type, op->get_description());
+    std::string type = op->get_type_name();  // "INT:INT in [1 - 256]": the first word is enough here
+    type = type.substr(0, type.find(':')).empty() ? type.substr(type.find(':') + 1) : type.substr(0, type.find(':'));
+    const std::string name = "--" + op->get_lnames().front() + (op->get_type_size() == 0 ? "" : " " + type);
+    s += fmt::format("  {:<32} {}\n", name, op->get_description());
   }
   return s;
 }

@@ -87,7 +87,7 @@ PreparedEstimation Prepare(const EstimationOptions& c) {
   Provenance provenance;
   provenance.tool = c.tool;
   provenance.command_line = c.command_line;
-  provenance.config_toml = RunConfigToml(c.config_toml);
+  provenance.config_toml = RunConfigToml(c.config_toml, "estimation");
   provenance.seed = c.seed;
   provenance.created_utc = UtcNowIso8601();
   provenance.AddInput(c.train);

@@ -62,7 +62,7 @@ Provenance BaseProvenance(const GraspOptions& o) {
   Provenance p;
   p.tool = o.tool;
   p.command_line = o.command_line;
-  p.config_toml = RunConfigToml(o.config_toml);
+  p.config_toml = RunConfigToml(o.config_toml, "grasp");
   p.seed = o.seed;
   p.created_utc = UtcNowIso8601();
   return p;
@@ -176,7 +176,7 @@ PreparedGrasp Prepare(const GraspOptions& o) {
   ro.area_class = o.area_class;
   ro.area_to_touch = o.area_to_touch;
   ro.figures = o.figures;
-  ro.config_toml = RunConfigToml(o.config_toml);
+  ro.config_toml = RunConfigToml(o.config_toml, "grasp");
   if (o.frame_stride > 1)
     ro.extra["frame_stride"] = {{"stride", o.frame_stride},
                                 {"note", "every stride-th video frame of each trial (fps / stride); LSTM windows L / stride frames"}};

@@ -119,26 +119,49 @@ const std::vector<std::string>& PerProcessFlags() {
   return f;
 }
 
-std::string RunConfigToml(const std::string& config_toml) {
-  toml::table t;
+namespace {
+
+toml::table ParseConfig(const std::string& config_toml) {
   try {
-    t = toml::parse(config_toml);
+    return toml::parse(config_toml);
   } catch (const toml::parse_error& e) {
     throw Error(fmt::format("the merged configuration is not TOML: {}", e.description()));
   }
+}
+
+std::string Dump(const toml::table& t) {
+  std::ostringstream out;
+  out << t << "\n";
+  return out.str();
+}
+
+}  // namespace
+
+std::string RunConfigToml(const std::string& config_toml, const std::string& experiment) {
+  toml::table t = ParseConfig(config_toml);
   std::set<std::string> drop;
   for (const auto& o : PerProcessOptions()) drop.insert(o.substr(2));
   for (const auto& f : PerProcessFlags())
     if (f.rfind("--", 0) == 0) drop.insert(f.substr(2));
-  const auto strip = [&](toml::table& table) {
-    for (const auto& key : drop) table.erase(key);
-  };
-  strip(t);
+  // Only the experiment's own table: the tool's other subcommands list their defaults.
+  std::vector<std::string> other_tables;
   for (auto&& [key, node] : t)
-    if (toml::table* sub = node.as_table()) strip(*sub);
-  std::ostringstream out;
-  out << t << "\n";
-  return out.str();
+    if (node.is_table() && key.str() != experiment) other_tables.emplace_back(key.str());
+  for (const auto& key : other_tables) t.erase(key);
+  for (const auto& key : drop) t.erase(key);
+  if (toml::table* sub = t[experiment].as_table())
+    for (const auto& key : drop) sub->erase(key);
+  return Dump(t);
+}
+
+std::string PlannedRunConfigToml(const std::string& plan_config_toml, const std::string& experiment) {
+  toml::table t = ParseConfig(plan_config_toml);
+  toml::table planned;
+  if (const toml::table* plan = t["plan"].as_table())
+    if (const toml::table* inner = (*plan)[experiment].as_table()) planned = *inner;
+  t.insert_or_assign(experiment, planned);
+  t.erase("plan");
+  return Dump(t);
 }
 
 int SelectFold(const std::string& fold, std::size_t num_folds) {

@@ -58,9 +58,12 @@ std::string SafeName(const std::string& s);
 void WriteOrCheckRunRecord(const std::filesystem::path& report_dir, const RunRecord& record);
 RunRecord ReadRunRecord(const std::filesystem::path& report_dir);
 
-// The per-process options dropped from a recorded config (they do not change the numbers
-// or only say which part of the run a process does).
-std::string RunConfigToml(const std::string& config_toml);
+// The recorded config of a run: the tool's options and the experiment's table (`grasp`,
+// `estimation`), without the per-process options (they do not change the numbers or only
+// say which part of the run a process does) and the other subcommands' tables.
+std::string RunConfigToml(const std::string& config_toml, const std::string& experiment);
+// `plan grasp` holds its options in [plan.grasp]: as the planned `grasp` run would hold them.
+std::string PlannedRunConfigToml(const std::string& plan_config_toml, const std::string& experiment);
 
 // --fold: "" (-1: every fold), an index, or "env" ($SLURM_ARRAY_TASK_ID, else $HANDPOSE_FOLD).
 int SelectFold(const std::string& fold, std::size_t num_folds);
