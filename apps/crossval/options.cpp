@@ -17,8 +17,8 @@ void AddGraspOptions(CLI::App& app, experiment::GraspOptions* o, bool* no_figure
   app.add_option("--sequence-length", o->sequence_length, "LSTM window L (0 = the network config's)")->capture_default_str();
   app.add_option("--frame-stride", o->frame_stride, "Use every K-th video frame of each trial (fps / K; config L scaled by 1/K)")->capture_default_str();
   cli::PathOption(app.add_option("--train-configs", o->train_configs,
-                                 "Folder of <network><suffix>.toml training configs (must hold one per network; default: the built-in configs, "
-                                 "= configs/train)"));
+                                 "Folder of <network><suffix>.toml training configs (must hold one per network trained)")
+                      ->capture_default_str());
   app.add_option("--config-suffix", o->config_suffix, "Suffix of the training config names, e.g. -task");
   app.add_option("--checkpoint", o->checkpoint, "Evaluate the last or best (lowest training loss) checkpoint")->capture_default_str();
   cli::PathOption(app.add_option("--report", o->report, "Output folder (folds.json, run.json, fold folders, tables, figures, report.md)")->required());

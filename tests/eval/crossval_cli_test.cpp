@@ -224,7 +224,8 @@ TEST_F(CrossvalCli, ConfigPathsAreRelativeToTheConfigFile) {
   fs::create_directories(dir_ / "elsewhere");
   // A build without libtorch refuses the network when planning.
   const bool torch = RunApp("handpose-crossval", {"plan", "grasp", "--data", P("samples.h5"), "--split", "subject", "--networks",
-                                                  "gaze", "--report", P("probe")}).exit_code == 0;
+                                                  "gaze", "--train-configs", (testing::SourceDir() / "configs" / "train").string(),
+                                                  "--report", P("probe")}).exit_code == 0;
   std::string networks = "[\"centroid\"]";
   if (torch) {
     // A learning rate no built-in config has, to see that this file is the one used.
@@ -254,11 +255,15 @@ TEST_F(CrossvalCli, ConfigPathsAreRelativeToTheConfigFile) {
     EXPECT_EQ(results[0]["folds"][0]["info"]["networks"]["gaze"]["epochs"], 1);
   }
   // A configured folder that does not exist, and one without the network's file.
-  testing::WriteText(dir_ / "cfg" / "bad.toml", "[grasp]\ndata = \"../samples.h5\"\ntrain-configs = \"nope\"\nsplit = \"subject\"\nnetworks = [\"centroid\"]\n");
+  testing::WriteText(dir_ / "cfg" / "bad.toml", "[grasp]\ndata = \"../samples.h5\"\ngroups = \"nope.json\"\nsplit = \"subject\"\nnetworks = [\"centroid\"]\n");
   auto r = RunApp("handpose-crossval", {"grasp", "--config", (dir_ / "cfg" / "bad.toml").string(), "--report", P("bad")});
   EXPECT_EQ(r.exit_code, 2) << r.err;
-  EXPECT_NE(r.err.find((dir_ / "cfg" / "nope").string()), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find((dir_ / "cfg" / "nope.json").string()), std::string::npos) << r.err;
   if (torch) {
+    testing::WriteText(dir_ / "cfg" / "bad2.toml", "[grasp]\ndata = \"../samples.h5\"\ntrain-configs = \"nope\"\nsplit = \"subject\"\nnetworks = [\"gaze\"]\n");
+    r = RunApp("handpose-crossval", {"grasp", "--config", (dir_ / "cfg" / "bad2.toml").string(), "--report", P("bad")});
+    EXPECT_EQ(r.exit_code, 2) << r.err;
+    EXPECT_NE(r.err.find((dir_ / "cfg" / "nope").string()), std::string::npos) << r.err;
     r = RunApp("handpose-crossval", {"grasp", "--data", P("samples.h5"), "--split", "subject", "--networks", "hand",
                                      "--train-configs", (dir_ / "cfg" / "train").string(), "--report", P("bad2")});
     EXPECT_EQ(r.exit_code, 2) << r.err;

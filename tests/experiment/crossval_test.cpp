@@ -185,7 +185,9 @@ TEST_F(GraspExperiment, PlanCommandsAndFoldSelection) {
 TEST_F(GraspExperiment, ConfiguredPathsMustExist) {
   GraspOptions o = Folded("paths", "0");
   o.train_configs = (dir_ / "no-such-folder").string();
-  EXPECT_THROW(PlanGrasp(o), ConfigError);
+  EXPECT_NO_THROW(PlanGrasp(o));  // the centroid baseline trains no network: no configs needed
+  o.networks = {"centroid", "gaze"};
+  EXPECT_THROW(PlanGrasp(o), Error);  // ConfigError, or UsageError in a build without libtorch
   o = Folded("paths", "0");
   o.groups_file = (dir_ / "no-such.json").string();
   EXPECT_THROW(PlanGrasp(o), ConfigError);
@@ -203,6 +205,7 @@ TEST_F(GraspExperiment, ResumedFoldCountsEveryAttemptsSeconds) {
   }
   GraspOptions o = Folded("resume", "0");
   o.networks = {"gaze"};
+  o.train_configs = (testing::SourceDir() / "configs" / "train").string();
   o.epochs = 2;
   o.threads = 1;
   o.config_toml = Config("epochs = 2\n");

@@ -317,8 +317,10 @@ void ValidateGraspOptions(const GraspOptions& o) {
   if (o.cocluster_groups > 0 &&
       std::find(o.networks.begin(), o.networks.end(), o.cocluster_network) == o.networks.end())
     throw UsageError(fmt::format("--cocluster-network '{}' is not among --networks", o.cocluster_network));
-  if (!o.train_configs.empty() && !fs::is_directory(o.train_configs))
-    throw ConfigError(fmt::format("--train-configs {}: no such folder", o.train_configs));
+  const bool trains = std::any_of(o.networks.begin(), o.networks.end(), [](const std::string& n) { return n != "centroid"; });
+  if (trains && !o.train_configs.empty() && !fs::is_directory(o.train_configs))
+    throw ConfigError(fmt::format("--train-configs {}: no such folder (run from the repository root or pass --train-configs)",
+                                  o.train_configs));
   if (!o.groups_file.empty() && !fs::is_regular_file(o.groups_file))
     throw ConfigError(fmt::format("--groups {}: no such file", o.groups_file));
   if (!o.folds_file.empty() && !fs::is_regular_file(o.folds_file))

@@ -24,7 +24,9 @@ struct GraspOptions {
   std::string folds_file;         // a fold plan to use instead of making one
   std::vector<std::string> networks = {"hand", "gaze", "combined"};
   int epochs = 0, sequence_length = 0, frame_stride = 1;  // 0: the network config's
-  std::string train_configs;       // folder of <network><suffix>.toml; "" = built-in (thesis) configs
+  // Folder of <network><suffix>.toml (relative: to the working directory, as the tool's other
+  // defaults); it must exist when a network is trained. "" = prediction's built-in configs.
+  std::string train_configs = "configs/train";
   std::string config_suffix;
   std::string checkpoint = "last";  // last | best
   std::filesystem::path report;
