@@ -159,6 +159,14 @@ TEST_F(CrossvalCli, TaskGroupingMode) {
   EXPECT_EQ(res["extra"]["dropped_classes"], (json{"grasp6"}));
   EXPECT_TRUE(fs::exists(dir_ / "tasks" / "stage1" / "report" / "results.json"));
   EXPECT_EQ(Results(dir_ / "tasks" / "stage1" / "report")["classes"].size(), 6u);
+  // Both passes as fold processes give the same report.
+  r = RunApp("handpose-crossval", {"grasp", "--data", P("tasks.h5"), "--split", "subject", "--networks", "centroid",
+                                   "--cocluster-network", "centroid", "--min-class-frames", "10", "--cocluster-groups", "2",
+                                   "--thesis-table", "6.5", "--no-figures", "--report", P("tasks-jobs"), "--jobs", "2", "--threads", "2"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const json jobs = Results(dir_ / "tasks-jobs");
+  EXPECT_EQ(jobs["results"], res["results"]);
+  EXPECT_EQ(jobs["extra"]["cocluster_grouping"]["groups"], res["extra"]["cocluster_grouping"]["groups"]);
 }
 
 TEST_F(CrossvalCli, PlanThenFoldsThenMergeChecksThePlan) {
