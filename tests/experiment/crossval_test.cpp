@@ -160,6 +160,12 @@ TEST_F(GraspExperiment, ARunRecordRefusesOtherOptions) {
   EXPECT_THROW(RunGraspFold(other, "0"), ConfigError);
   GraspOptions same = Folded("rec", "2");
   EXPECT_NO_THROW(RunGraspFold(same, "2"));
+  // A run of every fold replaces the other run (as run-all at another SCALE): its folds go.
+  EXPECT_TRUE(fs::exists(FoldDir(dir_ / "rec", 2, "s3") / "DONE"));
+  other.steps = 20;
+  const json r = RunGrasp(other);
+  EXPECT_EQ(r["results"]["centroid"]["accuracy_normalised_time"]["x"].size(), 20u);
+  EXPECT_EQ(ReadRunRecord(dir_ / "rec").report["steps"], 20);
 }
 
 TEST_F(GraspExperiment, PlanCommandsAndFoldSelection) {

@@ -128,7 +128,8 @@ json PlanToJson(const internal::EstimationPlan& plan) {
   return j;
 }
 
-void WritePlanFiles(const EstimationOptions& c, const PreparedEstimation& p) {
+void WritePlanFiles(const EstimationOptions& c, const PreparedEstimation& p, OtherRun other) {
+  if (std::getenv("HANDPOSE_CROSSVAL_CHILD") == nullptr) WriteOrCheckRunRecord(c.report, p.record, other);
   const fs::path file = c.report / "folds.json";
   const std::string text = PlanToJson(p.plan).dump(2) + "\n";
   if (fs::exists(file)) {
@@ -137,7 +138,6 @@ void WritePlanFiles(const EstimationOptions& c, const PreparedEstimation& p) {
   } else {
     WriteFileAtomic(file, text);
   }
-  if (std::getenv("HANDPOSE_CROSSVAL_CHILD") == nullptr) WriteOrCheckRunRecord(c.report, p.record);
 }
 
 Plan MakePlan(const EstimationOptions& c, const internal::EstimationPlan& ep) {
@@ -470,21 +470,21 @@ void ValidateEstimationOptions(const EstimationOptions& c) {
 
 Plan PlanEstimation(const EstimationOptions& c) {
   const PreparedEstimation p = Prepare(c);
-  WritePlanFiles(c, p);
+  WritePlanFiles(c, p, OtherRun::kRefuse);
   return MakePlan(c, p.plan);
 }
 
 PlannedFold RunEstimationFold(const EstimationOptions& c, const std::string& fold) {
   const PreparedEstimation p = Prepare(c);
   const int k = SelectFold(fold, p.plan.folds.size());
-  WritePlanFiles(c, p);
+  WritePlanFiles(c, p, OtherRun::kRefuse);
   RunFoldOn(c, p, k);
   return MakePlan(c, p.plan).folds[static_cast<std::size_t>(k)];
 }
 
 json RunEstimation(const EstimationOptions& c) {
   const PreparedEstimation p = Prepare(c);
-  WritePlanFiles(c, p);
+  WritePlanFiles(c, p, OtherRun::kReplace);
   const std::vector<int> missing = MissingOf(c, p.plan);
   if (missing.size() < p.plan.folds.size())
     LogInfo("{} of {} folds finished before; running the other {}", p.plan.folds.size() - missing.size(), p.plan.folds.size(), missing.size());

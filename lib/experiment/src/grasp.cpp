@@ -199,7 +199,15 @@ Plan MakePlan(const GraspOptions& o, const eval::FoldPlan& folds) {
   return plan;
 }
 
-void WritePlanFiles(const GraspOptions& o, const PreparedGrasp& p) {
+void WritePlanFiles(const GraspOptions& o, const PreparedGrasp& p, OtherRun other) {
+  if (std::getenv(kChildEnv) == nullptr) {
+    RunRecord record;
+    record.experiment = "grasp";
+    record.config_toml = p.report.config_toml;
+    record.provenance = p.report.provenance;
+    record.report = ReportOptionsToJson(p.report);
+    WriteOrCheckRunRecord(o.report, record, other);
+  }
   const fs::path plan_file = o.report / "folds.json";
   if (fs::exists(plan_file)) {
     // Every process of a run makes the same plan; a different one is another run's folder.
@@ -213,13 +221,6 @@ void WritePlanFiles(const GraspOptions& o, const PreparedGrasp& p) {
   } else {
     eval::WriteFoldPlan(plan_file, p.folds);
   }
-  if (std::getenv(kChildEnv) != nullptr) return;
-  RunRecord record;
-  record.experiment = "grasp";
-  record.config_toml = p.report.config_toml;
-  record.provenance = p.report.provenance;
-  record.report = ReportOptionsToJson(p.report);
-  WriteOrCheckRunRecord(o.report, record);
 }
 
 void RunFoldOn(const GraspOptions& o, const PreparedGrasp& p, int k) {
@@ -329,7 +330,7 @@ void ValidateGraspOptions(const GraspOptions& o) {
 
 Plan PlanGrasp(const GraspOptions& o) {
   const internal::PreparedGrasp p = internal::Prepare(o);
-  internal::WritePlanFiles(o, p);
+  internal::WritePlanFiles(o, p, OtherRun::kRefuse);
   return internal::MakePlan(o, p.folds);
 }
 
@@ -338,7 +339,7 @@ PlannedFold RunGraspFold(const GraspOptions& o, const std::string& fold) {
     throw UsageError("--cocluster-groups needs every fold of the first pass; run without --fold, or pass --groups FILE from a finished grouping");
   const internal::PreparedGrasp p = internal::Prepare(o);
   const int k = SelectFold(fold, p.folds.folds.size());
-  internal::WritePlanFiles(o, p);
+  internal::WritePlanFiles(o, p, OtherRun::kRefuse);
   internal::RunFoldOn(o, p, k);
   return internal::MakePlan(o, p.folds).folds[static_cast<std::size_t>(k)];
 }
@@ -357,7 +358,7 @@ json RunGrasp(const GraspOptions& o) {
     internal::PreparedGrasp p1 = p;
     p1.report.title = o1.title;
     p1.report.thesis_table.clear();
-    internal::WritePlanFiles(o1, p1);
+    internal::WritePlanFiles(o1, p1, OtherRun::kReplace);
     const std::vector<eval::FoldOutput> first = internal::RunAllFolds(
         o1, p1, {{"--cocluster-groups", "0"}, {"--networks", o.cocluster_network}, {"--report", o1.report.string()}});
     const json r1 = eval::WriteGraspReport(first, p1.report, o1.report / "report");
@@ -394,7 +395,7 @@ json RunGrasp(const GraspOptions& o) {
     child_set = {{"--groups", (o.report / "grouping.json").string()}, {"--cocluster-groups", "0"}};
     LogInfo("co-clustering: {} grasp classes -> {} groups (report_dir/grouping.json)", counts.rows() - 1, grouping.members.size());
   }
-  internal::WritePlanFiles(o, p);
+  internal::WritePlanFiles(o, p, OtherRun::kReplace);
   const std::vector<eval::FoldOutput> outputs = internal::RunAllFolds(o, p, child_set);
   json r = eval::WriteGraspReport(outputs, p.report, o.report);
   r["summary"] = p.summary;

@@ -30,7 +30,7 @@ nlohmann::json ReportOptionsToJson(const eval::GraspReportOptions& o);
 eval::GraspReportOptions ReportOptionsFromJson(const nlohmann::json& j);
 PreparedGrasp Prepare(const GraspOptions& o);
 Plan MakePlan(const GraspOptions& o, const eval::FoldPlan& folds);
-void WritePlanFiles(const GraspOptions& o, const PreparedGrasp& p);
+void WritePlanFiles(const GraspOptions& o, const PreparedGrasp& p, OtherRun other);
 void RunFoldOn(const GraspOptions& o, const PreparedGrasp& p, int k);
 std::vector<eval::FoldOutput> RunAllFolds(const GraspOptions& o, const PreparedGrasp& p,
                                           const std::vector<std::pair<std::string, std::string>>& child_set);

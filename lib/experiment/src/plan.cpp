@@ -79,17 +79,23 @@ json Comparable(const RunRecord& r) {
 
 }  // namespace
 
-void WriteOrCheckRunRecord(const fs::path& report_dir, const RunRecord& record) {
+void WriteOrCheckRunRecord(const fs::path& report_dir, const RunRecord& record, OtherRun other) {
   const fs::path file = report_dir / "run.json";
   if (fs::exists(file)) {
     const RunRecord old = ReadRunRecord(report_dir);
     const json a = Comparable(old), b = Comparable(record);
+    std::string differs;
     for (const auto& [key, value] : a.items())
-      if (b.at(key) != value)
-        throw ConfigError(fmt::format("{}: this run's {} differs from the one recorded by the run that planned {} "
-                                      "(its folds would not fit together); use another --report or delete the folder",
-                                      file.string(), key, report_dir.string()));
-    return;
+      if (b.at(key) != value) differs += (differs.empty() ? "" : ", ") + key;
+    if (differs.empty()) return;
+    if (other == OtherRun::kRefuse)
+      throw ConfigError(fmt::format("{}: this run's {} differs from the one recorded by the run that planned {} "
+                                    "(its folds would not fit together); use another --report or delete the folder",
+                                    file.string(), differs, report_dir.string()));
+    LogWarn("{} holds another run (its {} differ); removing its folds and starting afresh", report_dir.string(), differs);
+    fs::remove_all(report_dir / "folds");
+    fs::remove(report_dir / "folds.json");
+    fs::remove(file);
   }
   WriteFileAtomic(file, record.ToJson().dump(2) + "\n");
 }

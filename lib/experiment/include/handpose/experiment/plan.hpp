@@ -53,9 +53,13 @@ struct RunRecord {
 std::filesystem::path FoldDir(const std::filesystem::path& report_dir, int index, const std::string& name);
 std::string SafeName(const std::string& s);
 
-// REPORT/run.json: written when absent; when present, a run with other options or inputs is
-// refused (ConfigError naming the differing part), since its folds would not fit together.
-void WriteOrCheckRunRecord(const std::filesystem::path& report_dir, const RunRecord& record);
+// REPORT/run.json: written when absent. When it records another run (other options or
+// inputs), whose folds would not fit this run's: kRefuse throws ConfigError naming the
+// differing part (fold processes of an array, plan); kReplace (a run doing every fold, as
+// experiments/run-all at another SCALE) removes the other run's folds.json, run.json and
+// folds/ with a warning and starts afresh.
+enum class OtherRun { kRefuse, kReplace };
+void WriteOrCheckRunRecord(const std::filesystem::path& report_dir, const RunRecord& record, OtherRun other = OtherRun::kRefuse);
 RunRecord ReadRunRecord(const std::filesystem::path& report_dir);
 
 // The recorded config of a run: the tool's options and the experiment's table (`grasp`,
