@@ -11,3 +11,12 @@ if(experiment_sources AND TARGET handpose::prediction)
   target_link_libraries(handpose_experiment PRIVATE handpose::prediction)
   target_compile_definitions(handpose_experiment PRIVATE HANDPOSE_EXPERIMENT_WITH_PREDICTION=1)
 endif()
+# The chapter-4 report's fixed prose lives in templates/estimation_report.md (Markdown, easier
+# to read and edit than C++ literals); it is embedded so that the tool needs no data files.
+if(TARGET handpose_experiment)
+  set(template ${CMAKE_CURRENT_SOURCE_DIR}/templates/estimation_report.md)
+  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${template})
+  file(READ ${template} HANDPOSE_ESTIMATION_REPORT_TEMPLATE)
+  configure_file(templates/embed.inc.in ${CMAKE_CURRENT_BINARY_DIR}/generated/estimation_report_template.inc @ONLY)
+  target_include_directories(handpose_experiment PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
+endif()

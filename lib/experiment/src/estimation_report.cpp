@@ -6,6 +6,7 @@
 #include <fmt/format.h>
 
 #include "handpose/core/atomic_file.hpp"
+#include "handpose/core/error.hpp"
 #include "handpose/core/units.hpp"
 #include "handpose/report/stats.hpp"
 
@@ -58,6 +59,33 @@ std::string MethodDisplayName(const std::string& m) {
 }
 
 namespace {
+
+// A section of templates/estimation_report.md ("%% name" up to the next section).
+const std::string& ReportText(const std::string& name) {
+  static const std::map<std::string, std::string> sections = [] {
+    const std::string text =
+#include "estimation_report_template.inc"
+        ;
+    std::map<std::string, std::string> out;
+    std::string current;
+    std::size_t pos = 0;
+    while (pos < text.size()) {
+      const std::size_t end = std::min(text.find('\n', pos), text.size());
+      const std::string line = text.substr(pos, end - pos);
+      if (line.rfind("%% ", 0) == 0) {
+        current = line.substr(3);
+        out[current];
+      } else if (!current.empty()) {
+        out[current] += line + (end < text.size() ? "\n" : "");
+      }
+      pos = end + 1;
+    }
+    return out;
+  }();
+  const auto it = sections.find(name);
+  if (it == sections.end()) throw Error("estimation report template: no section '" + name + "'");
+  return it->second;
+}
 
 json Stats(const std::vector<double>& x) {
   if (x.empty()) return {{"count", 0}, {"mean", nullptr}, {"sem", nullptr}, {"median", nullptr}};
@@ -135,18 +163,11 @@ std::string QuadraticVsLinear(const EvaluationResult& r) {
   const bool quad_better_inside = hq.joint_angle_deg < hl.joint_angle_deg && hq.wrist_cm < hl.wrist_cm;
   const bool quad_worse_outside = *qa > *la || *qd > *ld;
   if (quad_better_inside && quad_worse_outside) {
-    md += "The quadratic fit is the better one within the training distribution and the worse one on the other session: "
-          "a generalisation gap, not a fitting error (the fit itself is checked against numpy's lstsq in the tests). "
-          "A training session holds few independent hand shapes: each trial keeps one while its contacts scrub (the "
-          "thesis's protocol: 41 trials, 4-5 per finger combination), so a combination's quadratic terms are fitted to a "
-          "handful of shapes and extrapolate between and beyond them, while the linear map cannot bend away. The leftmost-contact origin adds to it: when the hand turns so that another finger becomes "
-          "leftmost, every relative position jumps to a region that training may cover with few frames. The per-combination "
-          "table above shows where the gap comes from. See docs/estimation.md for the leave-one-trial-out check.\n";
+    md += ReportText("quadratic_gap");
   } else if (!quad_worse_outside) {
-    md += "The quadratic encoding is at least as good as the linear one on the test session.\n";
+    md += ReportText("quadratic_not_worse");
   } else {
-    md += "The quadratic encoding is worse than the linear one even on held-out training frames; that would point to a "
-          "fitting problem rather than to generalisation.\n";
+    md += ReportText("quadratic_fitting_problem");
   }
   return md;
 }
@@ -580,11 +601,8 @@ EstimationReportFiles WriteEstimationReport(const EvaluationResult& r, const est
     for (const auto& [k, v] : r.explained_variance) md += fmt::format(" {} contacts {:.1f} %;", k, 100 * v);
     md += "\n";
   }
-  md += "- SEMs treat frames as independent; consecutive frames (60 Hz) of one gesture are strongly correlated, so the "
-        "real uncertainty is larger, and a test session with few gestures is dominated by a few hand shapes.\n";
-  md += "\nThe thesis's numbers come from its Vicon + iPad sessions (7,083 training postures, 2,538 test frames, "
-        "an i7-2600); ours come from the sessions above and this machine, so compare orderings and ratios, not "
-        "absolute values.\n\n";
+  md += ReportText("sem_note");
+  md += ReportText("thesis_data_note");
   md += "## Tables\n\n";
   for (const auto& [stem, table] : tables) md += table.ToMarkdown() + "\n" + fmt::format("(`{0}.md`, `{0}.csv`, `{0}.tex`)\n\n", stem);
   md += "## Figures\n\n";
@@ -596,23 +614,9 @@ EstimationReportFiles WriteEstimationReport(const EvaluationResult& r, const est
     md += fmt::format("- **{}** — {}. {}\n", verdict, f.claim, f.detail.empty() ? "(method not run)" : f.detail + ".");
   }
   md += QuadraticVsLinear(r);
-  md += "\nA finding that does not reproduce is reported as it is; no method was tuned towards a finding. Criteria "
-        "stated in the findings (>= 98 %, >= 100x) were fixed before any run. Where a finding fails, the numbers above "
-        "say by how much; typical reasons are the data (how the test motions differ from the training motions, how "
-        "many finger combinations and frames there are, whether joint angles follow a low-dimensional synergy "
-        "model, as simulated sessions often do, which favours the PCA-based IK) and the hand model.\n\n";
-  md += "## Method notes\n\n"
-        "- Encodings: minimum-norm least squares (QR + SVD, numpy-lstsq rank threshold), translation invariance "
-        "relative to the leftmost contact, lifted fingers at " + Num(info.lifted_value_in, 2) + " in.\n"
-        "- Labels estimated: every injective assignment of contacts to fingers is tested; encodings score by the "
-        "distance of the estimated pose to its nearest training pose (radians + metres), NN and both IKs by the "
-        "fingertip-space nearest neighbour (§4.3.1, §4.3.3).\n"
-        "- PCB IK: " + std::to_string(info.pcb_iterations) + " iterations, compliance 0.1 (translation, per m) and 25 "
-        "(synergies, per rad), 3k-3 components, z target = median training fingertip height.\n"
-        "- Synergy IK (Ceres LM): our addition; the same parameterisation and targets, Levenberg-Marquardt with "
-        "analytic Jacobians from the kinematics module.\n"
-        "- Errors: wrist = 3-D distance of the root translation (cm); angle = mean absolute wrapped difference over "
-        "the hand's joint angles (root rotation excluded), degrees.\n";
+  md += ReportText("findings_note");
+  md += fmt::format(fmt::runtime(ReportText("method_notes")), fmt::arg("lifted_value_in", Num(info.lifted_value_in, 2)),
+                    fmt::arg("pcb_iterations", info.pcb_iterations));
   WriteFileAtomic(dir / "report.md", md);
   WriteFileAtomic(dir / "config.toml", info.config_toml);
   WriteFileAtomic(dir / "provenance.json", info.provenance.dump(2) + "\n");
