@@ -1,15 +1,20 @@
 // Submission to a real Slurm: scripts/slurm-local starts a one-node cluster (munged,
 // slurmctld, slurmd) for this test binary alone, the fold array and its afterok merge
 // go through sbatch, and job states are read back with scontrol (there is no
-// slurmdbd, hence no sacct). The cluster is stopped at the end by a watchdog process
-// that outlives a crash of this one. Skips only where Slurm cannot be installed
-// (slurm-local exits 77). ctest label: slurm.
+// slurmdbd, hence no sacct). First with trivial fold commands (quoting, working folder,
+// logs, cancel + resubmit of one index), then the real experiments: a grasp
+// cross-validation of all three networks (2 epochs, toy 8 px frames) and an estimation
+// --loto, each compared number by number with the same run in one process; one grasp
+// task is cancelled mid-training and resubmitted alone, and merge refuses a deleted fold.
+// The cluster is stopped at the end by a watchdog process that outlives a crash of this
+// one. Skips only where Slurm cannot be installed (slurm-local exits 77). Label: slurm.
 #include <fcntl.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdio>
 #include <cstdlib>
 #include <functional>
 #include <map>
@@ -21,13 +26,21 @@
 
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
+
+#include "../estimation/synthetic_session.hpp"
+#include "../prediction/toy_grasps.hpp"
 #include "handpose/core/error.hpp"
+#include "handpose/core/provenance.hpp"
+#include "handpose/estimation/session_file.hpp"
 #include "handpose/experiment/slurm.hpp"
+#include "handpose/io/grasp_samples.hpp"
 #include "testing/testing.hpp"
 
 namespace handpose::experiment {
 namespace {
 namespace fs = std::filesystem;
+using nlohmann::json;
 using handpose::testing::ReadText;
 using handpose::testing::RunProcess;
 using handpose::testing::SourceDir;
@@ -321,6 +334,236 @@ TEST_F(LocalSlurm, SbatchRefusingAJobIsAnErrorWithItsMessage) {
   } catch (const IoError& e) {
     EXPECT_NE(std::string(e.what()).find("Invalid partition name specified"), std::string::npos) << e.what();
   }
+}
+
+// ---- The real experiments: handpose-crossval folds as array tasks, its merge as the
+// dependent job, against the same run done in one process ----
+
+// What legitimately differs between two runs of one experiment: when and by which command
+// it ran and wall-clock seconds.
+json Strip(json j) {
+  if (j.is_object()) {
+    for (const char* k : {"created_utc", "command_line", "seconds", "train_seconds", "fold_runs",
+                          "seconds_before_resume", "resumed"})
+      j.erase(k);
+    for (auto& [key, value] : j.items()) value = Strip(value);
+  } else if (j.is_array()) {
+    for (auto& v : j) v = Strip(v);
+  }
+  return j;
+}
+
+// Every number of `got` equals `want`'s at the same place (exactly: same seed and threads
+// give the same bits); counts the numbers compared, so an empty comparison cannot pass.
+void CompareNumbers(const json& want, const json& got, const std::string& where, int* numbers,
+                    int* differences) {
+  if (want.is_number() && got.is_number()) {
+    ++*numbers;
+    if (want.get<double>() != got.get<double>() && ++*differences <= 10)
+      ADD_FAILURE() << where << ": in one process " << want.dump() << ", through Slurm " << got.dump();
+    return;
+  }
+  if (want.type() != got.type()) {
+    ADD_FAILURE() << where << ": in one process " << want.dump().substr(0, 200) << ", through Slurm "
+                  << got.dump().substr(0, 200);
+    ++*differences;
+    return;
+  }
+  if (want.is_object()) {
+    for (const auto& [key, value] : want.items()) {
+      if (!got.contains(key)) {
+        ADD_FAILURE() << where << "/" << key << " missing through Slurm";
+        ++*differences;
+      } else {
+        CompareNumbers(value, got[key], where + "/" + key, numbers, differences);
+      }
+    }
+    for (const auto& [key, value] : got.items())
+      if (!want.contains(key)) {
+        ADD_FAILURE() << where << "/" << key << " only through Slurm";
+        ++*differences;
+      }
+  } else if (want.is_array()) {
+    if (want.size() != got.size()) {
+      ADD_FAILURE() << where << ": " << want.size() << " entries in one process, " << got.size() << " through Slurm";
+      ++*differences;
+      return;
+    }
+    for (size_t i = 0; i < want.size(); ++i)
+      CompareNumbers(want[i], got[i], where + "[" + std::to_string(i) + "]", numbers, differences);
+  } else if (want != got) {
+    ADD_FAILURE() << where << ": in one process " << want.dump() << ", through Slurm " << got.dump();
+    ++*differences;
+  }
+}
+
+json ReadJson(const fs::path& p) { return json::parse(ReadText(p)); }
+
+class SlurmCrossval : public LocalSlurm {
+ protected:
+  void SetUp() override {
+    LocalSlurm::SetUp();
+    if (IsSkipped() || HasFatalFailure()) return;
+    if (!fs::exists(Tool())) GTEST_SKIP() << "handpose-crossval not built";
+  }
+  static fs::path Tool() { return handpose::testing::BinDir() / "handpose-crossval"; }
+
+  static handpose::testing::ProcessResult Crossval(const std::vector<std::string>& args) {
+    std::vector<std::string> argv{Tool().string()};
+    argv.insert(argv.end(), args.begin(), args.end());
+    return RunProcess(argv);
+  }
+
+  // `handpose-crossval plan ARGS` sizes the array and names the folds; each array task runs
+  // `handpose-crossval ARGS --fold env` and the merge is the plan's merge command.
+  static SlurmSubmission PlanAndSubmit(const std::vector<std::string>& run_args, const SlurmOptions& o,
+                                       json* plan_out = nullptr) {
+    std::vector<std::string> args = {"plan"};
+    args.insert(args.end(), run_args.begin(), run_args.end());
+    args.push_back("--json");
+    const auto r = Crossval(args);
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    const json plan = json::parse(r.out).at("plan");
+    std::vector<std::string> names;
+    for (const auto& f : plan.at("folds")) names.push_back(f.at("name").get<std::string>());
+    if (plan_out) *plan_out = plan;
+    std::vector<std::string> fold_command = {Tool().string()};
+    fold_command.insert(fold_command.end(), run_args.begin(), run_args.end());
+    fold_command.insert(fold_command.end(), {"--fold", "env"});
+    return SubmitToSlurm(plan.at("report").get<std::string>(), names, fold_command,
+                         plan.at("merge_command").get<std::vector<std::string>>(), o);
+  }
+
+  // The two runs differ in their report folder only; it is named in the configuration, so
+  // the Slurm run's folder is read as the in-process one's.
+  static std::string SameFolder(std::string text, const fs::path& slurm, const fs::path& in_process) {
+    const std::string from = slurm.string(), to = in_process.string();
+    for (size_t at = text.find(from); at != std::string::npos; at = text.find(from, at + to.size()))
+      text.replace(at, from.size(), to);
+    return text;
+  }
+
+  static void ExpectSameResults(const fs::path& in_process, const fs::path& slurm, int min_numbers) {
+    int numbers = 0, differences = 0;
+    const json got = json::parse(SameFolder(ReadText(slurm / "results.json"), slurm, in_process));
+    CompareNumbers(Strip(ReadJson(in_process / "results.json")), Strip(got), "results.json", &numbers, &differences);
+    EXPECT_EQ(differences, 0);
+    EXPECT_GE(numbers, min_numbers) << "too few numbers compared";
+    std::printf("%s vs %s: %d numbers of results.json compared, %d differ\n", in_process.filename().c_str(),
+                slurm.filename().c_str(), numbers, differences);
+    EXPECT_EQ(ReadText(in_process / "config.toml"), SameFolder(ReadText(slurm / "config.toml"), slurm, in_process));
+  }
+
+  static fs::path FoldDirOf(const json& plan, int index) {
+    return plan.at("folds").at(static_cast<size_t>(index)).at("dir").get<std::string>();
+  }
+};
+
+// Tiny training configs for the three networks on 8 px toy frames (tests/prediction).
+void WriteTinyTrainConfigs(const fs::path& dir) {
+  const std::string common =
+      "sequence_length = 4\nlstm_hidden = 8\ndense = [8]\nbatch_size = 8\nlearning_rate = 0.05\nepochs = 2\n";
+  const std::string images = "image_size = 8\nsmall_channels = [4]\npixel_scale = 0.015625\n";
+  handpose::testing::WriteText(dir / "gaze.toml", "network = \"gaze\"\n" + common);
+  handpose::testing::WriteText(dir / "hand.toml", "network = \"hand\"\n" + common + images);
+  handpose::testing::WriteText(dir / "combined.toml", "network = \"combined\"\n" + common + images);
+}
+
+TEST_F(SlurmCrossval, GraspFoldsThroughSlurmEqualTheOneProcessRunAndSurviveACancel) {
+  TempDir tmp;
+  handpose::testing::ToyOptions toy;
+  toy.classes = 2;
+  // Enough frames that a fold trains for seconds: the cancel below must land inside it.
+  toy.trials_per_class = 12;
+  toy.frames = 120;
+  toy.grasp_begin = 30;
+  toy.grasp_end = 90;
+  toy.images = true;
+  toy.image_side = 8;
+  toy.subjects = 3;
+  io::WriteGraspSamples(tmp / "samples.h5", handpose::testing::ToyGrasps(toy));
+  WriteTinyTrainConfigs(tmp / "train");
+  const auto args = [&](const std::string& report) {
+    return std::vector<std::string>{"grasp", "--data", (tmp / "samples.h5").string(), "--split", "subject",
+                                    "--networks", "hand,gaze,combined", "--epochs", "2", "--train-configs",
+                                    (tmp / "train").string(), "--seed", "5", "--threads", "1", "--no-figures",
+                                    "--report", (tmp / report).string()};
+  };
+  auto one = args("one-process");
+  one.push_back("--json");
+  const auto r = Crossval(one);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+
+  SlurmOptions o;
+  json plan;
+  const auto sub = PlanAndSubmit(args("slurm"), o, &plan);
+  ASSERT_EQ(sub.scripts.fold_count, 3);
+  const auto merge = WaitForJob(sub.merge_job_id, 300);
+  ASSERT_EQ(merge.size(), 1u);
+  ASSERT_EQ(merge.begin()->second, "COMPLETED") << ReadText(sub.scripts.logs / "merge.out");
+  for (const auto& [task, state] : JobStates(sub.folds_job_id)) EXPECT_EQ(state, "COMPLETED") << task;
+  ExpectSameResults(tmp / "one-process", tmp / "slurm", 50);
+
+  // Cancel one array task while it trains, resubmit that index alone: the same result.
+  json plan2;
+  const auto sub2 = PlanAndSubmit(args("cancelled"), o, &plan2);
+  const int victim = 1;
+  const fs::path victim_dir = FoldDirOf(plan2, victim);
+  ASSERT_TRUE(WaitFor([&] {
+    if (!fs::exists(victim_dir / "models")) return false;
+    for (const auto& e : fs::recursive_directory_iterator(victim_dir / "models"))
+      if (e.path().filename() == "train_state.json") return true;
+    return false;
+  }, 240)) << "fold " << victim << " never started training";
+  ASSERT_FALSE(fs::exists(victim_dir / "DONE")) << "fold finished before the cancel; make it longer";
+  ASSERT_EQ(RunProcess({"/usr/bin/scancel", sub2.folds_job_id + "_" + std::to_string(victim)}).exit_code, 0);
+  const auto folds2 = WaitForJob(sub2.folds_job_id, 300);
+  EXPECT_EQ(folds2.at(victim), "CANCELLED");
+  EXPECT_EQ(WaitForJob(sub2.merge_job_id, 60).begin()->second, "CANCELLED");
+  EXPECT_FALSE(fs::exists(victim_dir / "DONE"));
+  EXPECT_FALSE(fs::exists(tmp / "cancelled" / "results.json"));
+  const auto again = SubmitSlurmScripts(sub2.scripts, o, std::to_string(victim));
+  const auto merge3 = WaitForJob(again.merge_job_id, 300);
+  ASSERT_EQ(merge3.size(), 1u);
+  ASSERT_EQ(merge3.begin()->second, "COMPLETED") << ReadText(sub2.scripts.logs / "merge.out");
+  ExpectSameResults(tmp / "one-process", tmp / "cancelled", 50);
+  // Both attempts in the task's log: the cancelled one, and the rerun resuming its training.
+  const std::string log = ReadText(sub2.scripts.logs / "fold-01.out");
+  EXPECT_NE(log.find("as job " + sub2.folds_job_id + "_1 "), std::string::npos) << log;
+  EXPECT_NE(log.find("CANCELLED"), std::string::npos) << log;
+  EXPECT_NE(log.find("as job " + again.folds_job_id + "_1 "), std::string::npos) << log;
+  EXPECT_NE(log.find("resuming"), std::string::npos) << log;
+
+  // A fold folder gone: merge refuses and names it.
+  const fs::path gone = FoldDirOf(plan, 2);
+  fs::remove_all(gone);
+  const auto refused = RunProcess(plan.at("merge_command").get<std::vector<std::string>>());
+  EXPECT_EQ(refused.exit_code, 1) << refused.out << refused.err;
+  EXPECT_NE(refused.err.find(plan.at("folds")[2].at("name").get<std::string>()), std::string::npos) << refused.err;
+}
+
+TEST_F(SlurmCrossval, EstimationLeaveOneTrialOutThroughSlurmEqualsTheOneProcessRun) {
+  TempDir tmp;
+  const auto model = estimation::test::LoadHand(SourceDir());
+  estimation::test::SyntheticOptions s;
+  s.trials = 20;  // every finger combination twice: leaving one trial out keeps it in training
+  s.frames_per_trial = 12;
+  estimation::WriteSession(tmp / "train.h5", estimation::test::MakeSyntheticSession(model, s), Provenance{});
+  const auto args = [&](const std::string& report) {
+    return std::vector<std::string>{"estimation", "--train", (tmp / "train.h5").string(), "--loto",
+                                    "--hand-model", (SourceDir() / "configs/hand/default-48dof.toml").string(),
+                                    "--methods", "quadratic", "nn", "pcb_ik", "--pcb-iterations", "10",
+                                    "--timing-repeats", "0", "--trace-iterations", "5", "--seed", "3",
+                                    "--threads", "1", "--report", (tmp / report).string()};
+  };
+  const auto r = Crossval(args("one-process"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto sub = PlanAndSubmit(args("slurm"), SlurmOptions{});
+  EXPECT_EQ(sub.scripts.fold_count, 20);
+  const auto merge = WaitForJob(sub.merge_job_id, 300);
+  ASSERT_EQ(merge.size(), 1u);
+  ASSERT_EQ(merge.begin()->second, "COMPLETED") << ReadText(sub.scripts.logs / "merge.out");
+  ExpectSameResults(tmp / "one-process", tmp / "slurm", 50);
 }
 
 }  // namespace

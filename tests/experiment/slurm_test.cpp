@@ -14,6 +14,7 @@
 #include <gtest/gtest.h>
 
 #include "handpose/core/error.hpp"
+#include "handpose/experiment/plan.hpp"
 #include "testing/testing.hpp"
 
 namespace handpose::experiment {
@@ -253,6 +254,32 @@ TEST(SlurmSubmit, DryRunWritesTheScriptsAndReturnsCommandsWithoutSbatch) {
   EXPECT_EQ(SubmitSlurmScripts(sub.scripts, o, "0-2%1").folds_command[2], "--array=0-2%1");
   for (const std::string bad : {"1;rm", "3", "0-3", "1,,2", "-1", "%2", "1-", "a"})
     EXPECT_THROW(SubmitSlurmScripts(sub.scripts, o, bad), UsageError) << bad;
+}
+
+TEST(SlurmSubmit, APlanIsSubmittedWithItsFoldNamesAndCommands) {
+  Case s;
+  Plan plan;
+  plan.experiment = "grasp";
+  plan.report_dir = s.out_dir;
+  for (int i = 0; i < 3; ++i) plan.folds.push_back({i, s.names[static_cast<size_t>(i)], s.out_dir / "folds" / s.names[static_cast<size_t>(i)]});
+  plan.fold_command = s.fold_command;
+  plan.merge_command = s.merge_command;
+  SlurmOptions o;
+  o.dry_run = true;
+  const auto sub = SubmitPlanToSlurm(plan, o);
+  EXPECT_EQ(sub.scripts.fold_count, 3);
+  const std::string folds = ReadText(sub.scripts.folds);
+  EXPECT_NE(folds.find("folds=( 'fold-00-env a' 'fold-01-env b' 'fold-02-it'\\''s' )"), std::string::npos) << folds;
+  EXPECT_NE(folds.find("exec " + ShellJoin(s.fold_command)), std::string::npos);
+  EXPECT_NE(ReadText(sub.scripts.merge).find("exec " + ShellJoin(s.merge_command)), std::string::npos);
+
+  plan.fold_command.clear();  // as a co-clustered task run's plan
+  try {
+    SubmitPlanToSlurm(plan, o);
+    FAIL() << "submitted a plan without a fold command";
+  } catch (const UsageError& e) {
+    EXPECT_NE(std::string(e.what()).find("--jobs N"), std::string::npos) << e.what();
+  }
 }
 
 TEST(SlurmSubmit, MissingSbatchIsAUsageErrorSayingWhatToInstall) {

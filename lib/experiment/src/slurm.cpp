@@ -18,6 +18,7 @@
 
 #include "handpose/core/atomic_file.hpp"
 #include "handpose/core/error.hpp"
+#include "handpose/experiment/plan.hpp"
 
 extern char** environ;
 
@@ -420,6 +421,17 @@ SlurmSubmission SubmitToSlurm(const fs::path& out_dir, const std::vector<std::st
                               const SlurmOptions& options) {
   return SubmitSlurmScripts(WriteSlurmScripts(out_dir, fold_names, fold_command, merge_command, options),
                             options);
+}
+
+SlurmSubmission SubmitPlanToSlurm(const Plan& plan, const SlurmOptions& options) {
+  if (plan.fold_command.empty())
+    throw UsageError(fmt::format(
+        "--submit slurm: the {} run in {} has no per-fold command (a co-clustered task run plans its "
+        "second pass from the first pass's results); run it as one job with several cores and --jobs N",
+        plan.experiment, plan.report_dir.string()));
+  std::vector<std::string> names;
+  for (const auto& fold : plan.folds) names.push_back(fold.name);
+  return SubmitToSlurm(plan.report_dir, names, plan.fold_command, plan.merge_command, options);
 }
 
 std::optional<int> SlurmCpusPerTask() {

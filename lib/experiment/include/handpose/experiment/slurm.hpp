@@ -72,6 +72,13 @@ SlurmSubmission SubmitToSlurm(const std::filesystem::path& out_dir,
                               const std::vector<std::string>& merge_command,
                               const SlurmOptions& options);
 
+struct Plan;  // experiment/plan.hpp
+
+// `--submit slurm` for a planned run (PlanGrasp, PlanEstimation): its folds, fold command
+// and merge command. UsageError when the plan has no fold command (a co-clustered task run
+// plans its second pass only after the first: run it as one job with --jobs instead).
+SlurmSubmission SubmitPlanToSlurm(const Plan& plan, const SlurmOptions& options);
+
 // Inside a Slurm task: $SLURM_CPUS_PER_TASK, the default for --threads; nullopt when
 // unset (not in a Slurm job). ConfigError when set but not an integer in 1..4096.
 std::optional<int> SlurmCpusPerTask();
