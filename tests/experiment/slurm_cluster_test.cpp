@@ -33,6 +33,7 @@
 #include "handpose/core/error.hpp"
 #include "handpose/core/provenance.hpp"
 #include "handpose/estimation/session_file.hpp"
+#include "handpose/experiment/predictors.hpp"
 #include "handpose/experiment/slurm.hpp"
 #include "handpose/io/grasp_samples.hpp"
 #include "testing/testing.hpp"
@@ -470,6 +471,11 @@ void WriteTinyTrainConfigs(const fs::path& dir) {
 }
 
 TEST_F(SlurmCrossval, GraspFoldsThroughSlurmEqualTheOneProcessRunAndSurviveACancel) {
+  try {
+    FindPredictor("combined");
+  } catch (const UsageError&) {
+    GTEST_SKIP() << "built without libtorch (HANDPOSE_WITH_TORCH=OFF): no networks to train";
+  }
   TempDir tmp;
   handpose::testing::ToyOptions toy;
   toy.classes = 2;
