@@ -33,8 +33,9 @@ constexpr std::array<std::string_view, 12> kReservedSbatchOptions = {
     "--array", "-a", "--dependency", "-d", "--output", "-o",
     "--error", "-e", "--chdir",      "-D", "--open-mode", "--parsable"};
 
-// sbatch reads #SBATCH lines with its own small parser, not bash: it splits on blanks,
-// honours double quotes and nothing else. Values that need more cannot be written.
+// sbatch reads #SBATCH lines with its own parser, not bash: it splits on blanks, and a
+// value in double quotes may hold blanks (checked on Slurm 22.05 by the cluster test).
+// Newlines, quotes and backslashes inside a value are refused rather than guessed at.
 std::string SbatchValue(const std::string& what, const std::string& value) {
   if (value.find_first_of("\n\r\"\\") != std::string::npos)
     throw UsageError(fmt::format(
