@@ -11,6 +11,13 @@ option(HANDPOSE_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(HANDPOSE_BUILD_BENCH "Build the benchmarks in bench/" ON)
 option(HANDPOSE_WITH_TORCH "Build the libtorch modules (prediction, export)" ON)
 option(HANDPOSE_WERROR "Treat compiler warnings as errors" OFF)
+option(HANDPOSE_UNITY_BUILD "Compile each library's sources as unity batches (faster clean builds)" ON)
+# The targets that compile as unity batches: the libtorch modules (torch's headers cost ~25 s
+# per file) and those whose files share no file-local names; docs/build.md has the measurements.
+set(HANDPOSE_UNITY_TARGETS handpose_core handpose_kinematics handpose_cli handpose_report
+  handpose_sync handpose_prediction handpose_export
+  handpose-analyze handpose-export handpose-fit handpose-sync handpose-train)
+option(HANDPOSE_PCH "Precompile the heavy third-party headers of the test executables" ON)
 set(HANDPOSE_SANITIZERS "" CACHE STRING "Semicolon list of sanitizers, e.g. address;undefined")
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
@@ -19,7 +26,9 @@ include(ModuleTests)
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)
-  set(CMAKE_CXX_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
+  # ccache caches compiles that use a precompiled header only with this sloppiness (its
+  # manual, "Precompiled headers"); without it those compiles silently bypass the cache.
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CMAKE_COMMAND} -E env CCACHE_SLOPPINESS=pch_defines,time_macros ${CCACHE_PROGRAM})
 endif()
 
 find_package(Threads REQUIRED)

@@ -6,3 +6,7 @@ foreach(dir IN LISTS app_dirs)
     add_subdirectory(${dir})
   endif()
 endforeach()
+# `handpose-apps` builds the tools and nothing else (no tests, no benchmarks): what the
+# main job runs, about half of a full build.
+get_property(handpose_app_targets GLOBAL PROPERTY HANDPOSE_APPS)
+add_custom_target(handpose-apps DEPENDS ${handpose_app_targets})

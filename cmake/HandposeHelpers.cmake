@@ -22,6 +22,27 @@ function(handpose_set_warnings target)
   endif()
 endfunction()
 
+# Build-time levers, measured in docs/build.md: a library's sources compile as unity
+# batches (its third-party headers, torch's above all, are parsed once per batch instead of
+# once per file, and identical template instantiations are compiled once).
+# HANDPOSE_UNITY_BUILD=OFF restores one object per source, e.g. to find an error's file faster.
+# Only the targets in HANDPOSE_UNITY_TARGETS (top-level CMakeLists.txt): a unity batch puts
+# several files in one translation unit, so file-local helpers with the same name in two
+# files of a target (lib/io's ParseDouble, lib/runtime's Bad, ...) would collide.
+function(handpose_speed_up_build target)
+  if(HANDPOSE_UNITY_BUILD AND target IN_LIST HANDPOSE_UNITY_TARGETS)
+    set_target_properties(${target} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 16)
+  endif()
+endfunction()
+
+# handpose_precompile_headers(TARGET HEADER ...): a precompiled header of the heavy
+# third-party headers that most of TARGET's files include anyway (tests: gtest, Eigen, json).
+function(handpose_precompile_headers target)
+  if(HANDPOSE_PCH)
+    target_precompile_headers(${target} PRIVATE ${ARGN})
+  endif()
+endfunction()
+
 function(handpose_add_library name)
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPS;PRIVATE_DEPS" ${ARGN})
   set(target handpose_${name})
@@ -33,6 +54,7 @@ function(handpose_add_library name)
       PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
     target_link_libraries(${target} PUBLIC ${ARG_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
     handpose_set_warnings(${target})
+    handpose_speed_up_build(${target})
   else()
     add_library(${target} INTERFACE)
     target_include_directories(${target} INTERFACE
@@ -78,6 +100,8 @@ function(handpose_add_app name)
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_DEPS})
   handpose_set_warnings(${name})
+  handpose_speed_up_build(${name})
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
   install(TARGETS ${name} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  set_property(GLOBAL APPEND PROPERTY HANDPOSE_APPS ${name})
 endfunction()

@@ -1,13 +1,70 @@
-# handpose_glob_tests(MODULE DEPS ...): one test binary per *_test.cpp in the
-# calling folder, named MODULE/<file stem without _test>. New test files need no
-# CMake edit, which keeps parallel work on one module out of each other's way.
+# handpose_glob_tests(MODULE DEPS ...): every *_test.cpp in the calling folder goes into
+# ONE test executable, test_MODULE, and each file stays its own ctest entry,
+# MODULE/<file stem without _test>, which runs only that file's test suites through a
+# GoogleTest filter. New test files need no CMake edit.
+#
+# Why one executable per module: linking was a third of a clean build's critical path
+# (86 executables, each linking the module's static libraries and their third-party
+# closure); per-file ctest names keep `ctest -R module/name`, timeouts and labels as they were.
+#
+# The filter is read from the file's TEST/TEST_F/TEST_P/TYPED_TEST lines, so two files of
+# one module must not define the same suite (checked here), and a file with no suite is a
+# configure error rather than a ctest entry that runs nothing. A run that selects no test
+# fails too ("Running 0 tests").
 function(handpose_glob_tests module)
   cmake_parse_arguments(ARG "" "" "DEPS" ${ARGN})
   file(GLOB test_files CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
   list(SORT test_files)
+  if(NOT test_files)
+    return()
+  endif()
+  set(target test_${module})
+  add_executable(${target} ${test_files})
+  target_link_libraries(${target} PRIVATE ${ARG_DEPS} handpose_testing GTest::gtest)
+  handpose_set_warnings(${target})
+  set_target_properties(${target} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+  # Test files are not unity-built (their file-local helpers share names across files), so
+  # the headers nearly every one of them parses are precompiled once per module instead.
+  handpose_precompile_headers(${target} <gtest/gtest.h> <Eigen/Core> <nlohmann/json.hpp>
+    <fmt/format.h> <filesystem> <string> <vector> <map> <memory> <functional>)
+
+  set(seen_suites "")
   foreach(file IN LISTS test_files)
     get_filename_component(stem ${file} NAME_WE)
     string(REGEX REPLACE "_test$" "" name ${stem})
-    handpose_add_test(${module} ${name} SOURCES ${file} DEPS ${ARG_DEPS})
+    file(STRINGS ${file} suite_lines REGEX "^[ \t]*(TEST|TEST_F|TEST_P|TYPED_TEST|TYPED_TEST_P)\\(")
+    set(patterns "")
+    foreach(line IN LISTS suite_lines)
+      string(REGEX MATCH "^[ \t]*([A-Z_]+)\\([ \t]*([A-Za-z0-9_]+)" _ "${line}")
+      set(macro ${CMAKE_MATCH_1})
+      set(suite ${CMAKE_MATCH_2})
+      if(macro STREQUAL "TEST_P")
+        set(pattern "*/${suite}.*")           # Prefix/Suite.Name/param
+      elseif(macro MATCHES "^TYPED_TEST")
+        set(pattern "${suite}/*")             # Suite/N.Name
+      else()
+        set(pattern "${suite}.*")
+      endif()
+      if(NOT pattern IN_LIST patterns)
+        list(APPEND patterns ${pattern})
+      endif()
+    endforeach()
+    if(NOT patterns)
+      message(FATAL_ERROR "${file}: no TEST/TEST_F/TEST_P/TYPED_TEST found; every *_test.cpp must define a suite")
+    endif()
+    foreach(pattern IN LISTS patterns)
+      list(FIND seen_suites "${pattern}" where)
+      if(NOT where EQUAL -1)
+        message(FATAL_ERROR "${file}: suite pattern '${pattern}' is also defined by another file of "
+                            "tests/${module}; suite names must be unique within a module (one executable)")
+      endif()
+      list(APPEND seen_suites "${pattern}")
+    endforeach()
+    list(JOIN patterns ":" filter)
+    add_test(NAME ${module}/${name} COMMAND ${target} --gtest_filter=${filter})
+    set_tests_properties(${module}/${name} PROPERTIES TIMEOUT 300
+      LABELS "${module}"
+      FAIL_REGULAR_EXPRESSION "Running 0 tests from 0 test suites"
+      ENVIRONMENT "HANDPOSE_SOURCE_DIR=${PROJECT_SOURCE_DIR};HANDPOSE_BIN_DIR=${CMAKE_BINARY_DIR}/bin;HANDPOSE_FIXTURES=${PROJECT_SOURCE_DIR}/../shared/fixtures")
   endforeach()
 endfunction()

@@ -2,9 +2,9 @@
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio)
 handpose_glob_tests(gaze DEPS handpose::gaze handpose::synth opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio)
 # The CLI tests run the real tool.
-if(TARGET handpose-analyze AND TARGET test_gaze_cli)
-  add_dependencies(test_gaze_cli handpose-analyze)
+if(TARGET handpose-analyze AND TARGET test_gaze)
+  add_dependencies(test_gaze handpose-analyze)
   if(TARGET handpose-synth)
-    add_dependencies(test_gaze_cli handpose-synth)
+    add_dependencies(test_gaze handpose-synth)
   endif()
 endif()

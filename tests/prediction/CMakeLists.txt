@@ -1,6 +1,6 @@
 if(TARGET handpose::prediction)
   handpose_glob_tests(prediction DEPS handpose::prediction handpose::io)
-  if(TARGET handpose-train AND TARGET test_prediction_train_cli)
-    add_dependencies(test_prediction_train_cli handpose-train)
+  if(TARGET handpose-train AND TARGET test_prediction)
+    add_dependencies(test_prediction handpose-train)
   endif()
 endif()

@@ -5,9 +5,9 @@ set_target_properties(runtime_c_client PROPERTIES LINKER_LANGUAGE C C_STANDARD 9
   RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
 target_link_libraries(runtime_c_client PRIVATE handpose::runtime_shared)
 target_compile_options(runtime_c_client PRIVATE -Wall -Wextra -Wpedantic $<$<BOOL:${HANDPOSE_WERROR}>:-Werror>)
-if(TARGET test_runtime_c_client)
-  add_dependencies(test_runtime_c_client runtime_c_client)
-  target_compile_definitions(test_runtime_c_client PRIVATE
+if(TARGET test_runtime)
+  add_dependencies(test_runtime runtime_c_client)
+  target_compile_definitions(test_runtime PRIVATE
     HANDPOSE_C_CLIENT="$<TARGET_FILE:runtime_c_client>")
 endif()
 # The same for grasp prediction.
@@ -16,8 +16,8 @@ set_target_properties(runtime_c_predict_client PROPERTIES LINKER_LANGUAGE C C_ST
   RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
 target_link_libraries(runtime_c_predict_client PRIVATE handpose::runtime_shared)
 target_compile_options(runtime_c_predict_client PRIVATE -Wall -Wextra -Wpedantic $<$<BOOL:${HANDPOSE_WERROR}>:-Werror>)
-if(TARGET test_runtime_c_predict_client)
-  add_dependencies(test_runtime_c_predict_client runtime_c_predict_client)
-  target_compile_definitions(test_runtime_c_predict_client PRIVATE
+if(TARGET test_runtime)
+  add_dependencies(test_runtime runtime_c_predict_client)
+  target_compile_definitions(test_runtime PRIVATE
     HANDPOSE_C_PREDICT_CLIENT="$<TARGET_FILE:runtime_c_predict_client>")
 endif()
