@@ -4,6 +4,6 @@ if(TARGET handpose::experiment)
   # through it; `ctest -L slurm` picks it out.
   set_tests_properties(experiment/slurm_cluster PROPERTIES LABELS "experiment;slurm" TIMEOUT 900)
   if(TARGET handpose-crossval)
-    add_dependencies(test_experiment_slurm_cluster handpose-crossval)
+    add_dependencies(test_experiment handpose-crossval)
   endif()
 endif()

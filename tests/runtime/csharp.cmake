@@ -4,30 +4,30 @@ include(${PROJECT_SOURCE_DIR}/bindings/csharp/binding.cmake)
 if(TARGET handpose_csharp)
   handpose_csharp_exe(handpose_csharp_client ${CMAKE_CURRENT_LIST_DIR}/csharp_client.cs)
 endif()
-if(TARGET test_runtime_csharp_client)
-  target_link_libraries(test_runtime_csharp_client PRIVATE handpose::estimation handpose::eval)
-  target_compile_definitions(test_runtime_csharp_client PRIVATE
+if(TARGET test_runtime)
+  target_link_libraries(test_runtime PRIVATE handpose::estimation handpose::eval)
+  target_compile_definitions(test_runtime PRIVATE
     HANDPOSE_MONO="${HANDPOSE_MONO}"
     HANDPOSE_CSHARP_CLIENT="$<$<TARGET_EXISTS:handpose_csharp_client>:${HANDPOSE_CSHARP_DIR}/handpose_csharp_client.exe>"
     HANDPOSE_CSHARP_NATIVE_DIR="$<TARGET_FILE_DIR:${HANDPOSE_CSHARP_NATIVE}>"
     HANDPOSE_RUNTIME_HEADER="${PROJECT_SOURCE_DIR}/lib/runtime/include/handpose_runtime.h"
     $<$<BOOL:${HANDPOSE_SANITIZERS}>:HANDPOSE_SANITIZED_BUILD=1>)
   if(TARGET handpose_csharp_client)
-    add_dependencies(test_runtime_csharp_client handpose_csharp_client)
+    add_dependencies(test_runtime handpose_csharp_client)
   endif()
   foreach(app handpose-synth handpose-sync handpose-fit handpose-export handpose-analyze handpose-train)
     if(TARGET ${app})
-      add_dependencies(test_runtime_csharp_client ${app})
+      add_dependencies(test_runtime ${app})
     endif()
   endforeach()
 endif()
-if(TARGET test_runtime_native_packaging)
+if(TARGET test_runtime)
   set(portable_so "")
   if(TARGET handpose_runtime_portable)
     set(portable_so "$<TARGET_FILE:handpose_runtime_portable>")
   endif()
-  add_dependencies(test_runtime_native_packaging handpose_runtime_shared handpose_unity_package)
-  target_compile_definitions(test_runtime_native_packaging PRIVATE
+  add_dependencies(test_runtime handpose_runtime_shared handpose_unity_package)
+  target_compile_definitions(test_runtime PRIVATE
     HANDPOSE_RUNTIME_SO="$<TARGET_FILE:handpose_runtime_shared>"
     HANDPOSE_RUNTIME_PORTABLE_SO="${portable_so}"
     HANDPOSE_UNITY_PACKAGE="${HANDPOSE_UNITY_PACKAGE}"
