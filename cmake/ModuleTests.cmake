@@ -27,6 +27,12 @@ function(handpose_glob_tests module)
   # the headers nearly every one of them parses are precompiled once per module instead.
   handpose_precompile_headers(${target} <gtest/gtest.h> <Eigen/Core> <nlohmann/json.hpp>
     <fmt/format.h> <filesystem> <string> <vector> <map> <memory> <functional>)
+  # With gtest's headers first (the PCH), GCC 12 inlines libstdc++'s basic_string move into
+  # tests/estimation/cli_test.cpp differently and reports a -Warray-bounds false positive
+  # inside char_traits::copy (the same family as the -Wrestrict one in HandposeHelpers).
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+    target_compile_options(${target} PRIVATE -Wno-array-bounds)
+  endif()
 
   set(seen_suites "")
   foreach(file IN LISTS test_files)
