@@ -28,8 +28,7 @@ using nlohmann::json;
 
 namespace {
 
-// Set in the environment of RunGrasp's child processes: the parent recorded the run, and a
-// child's own options (stage-1 networks, --groups of the second pass) need not match it.
+// Set by RunFoldProcesses in its children's environment (see there).
 constexpr const char* kChildEnv = "HANDPOSE_CROSSVAL_CHILD";
 
 std::string GroupKind(eval::SplitKind kind) {
@@ -286,7 +285,6 @@ std::vector<eval::FoldOutput> RunAllFolds(const GraspOptions& o, const PreparedG
     const int jobs = std::min<int>(o.jobs, static_cast<int>(missing.size()));
     const int threads_each = std::max(1, o.threads / jobs);
     LogInfo("running {} folds as up to {} processes with {} threads each", missing.size(), jobs, threads_each);
-    ::setenv(kChildEnv, "1", 1);
     RunFoldProcesses(missing, jobs, [&](int k) {
       std::vector<std::pair<std::string, std::string>> set = child_set;
       set.insert(set.end(), {{"--fold", std::to_string(k)}, {"--threads", std::to_string(threads_each)}, {"--quiet", ""}});
@@ -294,7 +292,6 @@ std::vector<eval::FoldOutput> RunAllFolds(const GraspOptions& o, const PreparedG
       for (const auto& [key, value] : child_set) drop.push_back(key);
       return EditArgv(o.argv, drop, PerProcessFlags(), set);
     });
-    ::unsetenv(kChildEnv);
   } else {
     for (const int k : missing) RunFoldOn(o, p, k);
   }

@@ -255,6 +255,9 @@ void RunFoldProcesses(const std::vector<int>& folds, int jobs, const std::functi
       const pid_t pid = fork();
       if (pid < 0) throw Error(fmt::format("fork: {}", std::strerror(errno)));
       if (pid == 0) {
+        // The parent recorded the run (run.json); a child's own options (stage-1 networks, the
+        // second pass's --groups) need not match that record.
+        ::setenv("HANDPOSE_CROSSVAL_CHILD", "1", 1);
         execv(exe.c_str(), cargs.data());
         std::_Exit(127);
       }

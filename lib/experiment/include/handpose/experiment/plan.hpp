@@ -88,7 +88,8 @@ std::vector<std::string> EditArgv(const std::vector<std::string>& argv, const st
 const std::vector<std::string>& PerProcessOptions();
 const std::vector<std::string>& PerProcessFlags();
 
-// Runs `argv_for(fold)` as child processes, at most `jobs` at a time; a failing child stops
+// Runs `argv_for(fold)` as child processes (with $HANDPOSE_CROSSVAL_CHILD=1: they do not
+// check the run record their parent wrote), at most `jobs` at a time; a failing child stops
 // new starts and throws Error naming the fold and its exit status after the others end.
 void RunFoldProcesses(const std::vector<int>& folds, int jobs,
                       const std::function<std::vector<std::string>(int)>& argv_for);
