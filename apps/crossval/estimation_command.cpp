@@ -1,5 +1,6 @@
 #include "estimation_command.hpp"
 
+#include "handpose/core/error.hpp"
 #include "handpose/experiment/estimation.hpp"
 #include "options.hpp"
 
@@ -11,6 +12,7 @@ using nlohmann::json;
 struct EstimationCli {
   experiment::EstimationOptions options;
   std::string fold;
+  SubmitCli submit;
 };
 
 // The --json summary: per method the four headline means and the timing, and the findings.
@@ -35,6 +37,11 @@ void Summarise(const json& r, const std::vector<std::string>& methods, json* sum
 void Run(EstimationCli& cli, cli::RunContext& ctx) {
   experiment::EstimationOptions o = cli.options;
   TakeContext(ctx, &o);
+  if (!cli.submit.submit.empty()) {
+    if (!cli.fold.empty()) throw UsageError("--submit runs every fold as an array task: drop --fold");
+    Submit(cli.submit, experiment::PlanEstimation(o), ctx);
+    return;
+  }
   if (!cli.fold.empty()) {
     const experiment::PlannedFold f = experiment::RunEstimationFold(o, cli.fold);
     ctx.summary()["fold"] = f.index;
@@ -65,6 +72,7 @@ cli::CommandSpec EstimationCommand() {
   spec.add_options = [](CLI::App& app) {
     AddEstimationOptions(app, &cli.options);
     AddFoldOptions(app, &cli.fold, &cli.options.jobs);
+    AddSubmitOptions(app, &cli.submit);
   };
   spec.run = [](cli::RunContext& ctx) { Run(cli, ctx); };
   return spec;

@@ -1,6 +1,6 @@
 #include "grasp_command.hpp"
 
-#include "handpose/core/logging.hpp"
+#include "handpose/core/error.hpp"
 #include "handpose/experiment/grasp.hpp"
 #include "options.hpp"
 
@@ -10,6 +10,7 @@ namespace {
 struct GraspCli {
   experiment::GraspOptions options;
   std::string fold;
+  SubmitCli submit;
   bool no_figures = false;
 };
 
@@ -18,6 +19,11 @@ void Run(GraspCli& cli, cli::RunContext& ctx) {
   TakeContext(ctx, &o);
   o.figures = !cli.no_figures;
   o.show_progress = !ctx.common().quiet;
+  if (!cli.submit.submit.empty()) {
+    if (!cli.fold.empty()) throw UsageError("--submit runs every fold as an array task: drop --fold");
+    Submit(cli.submit, experiment::PlanGrasp(o), ctx);
+    return;
+  }
   if (!cli.fold.empty()) {
     const experiment::PlannedFold f = experiment::RunGraspFold(o, cli.fold);
     ctx.summary()["fold"] = f.index;
@@ -51,7 +57,8 @@ cli::CommandSpec GraspCommand() {
       "REPORT/folds/fold-NN-NAME/ (with log.txt) and a DONE marker; finished folds are skipped and an interrupted "
       "fold resumes when the same command runs again. --fold K (or --fold env: $SLURM_ARRAY_TASK_ID) runs one "
       "fold only, `handpose-crossval merge --report REPORT` then writes the report; --jobs N runs folds as N child "
-      "processes with --threads split between them. `handpose-crossval plan grasp` (same options) lists the folds. "
+      "processes with --threads split between them; --submit slurm queues the folds as a job array and the merge "
+      "after them (docs/slurm.md). `handpose-crossval plan grasp` (same options) lists the folds. "
       "Task experiment: --min-class-frames 75 --cocluster-groups 4 (thesis §6.8.2). Network 'centroid' is a "
       "non-neural nearest-centroid baseline that needs no libtorch.";
   spec.example =
@@ -60,6 +67,7 @@ cli::CommandSpec GraspCommand() {
   spec.add_options = [](CLI::App& app) {
     AddGraspOptions(app, &cli.options, &cli.no_figures);
     AddFoldOptions(app, &cli.fold, &cli.options.jobs);
+    AddSubmitOptions(app, &cli.submit);
   };
   spec.run = [](cli::RunContext& ctx) { Run(cli, ctx); };
   return spec;

@@ -1,5 +1,9 @@
 #include "options.hpp"
 
+#include <cstdio>
+
+#include "handpose/core/error.hpp"
+
 namespace handpose::crossval {
 
 void AddGraspOptions(CLI::App& app, experiment::GraspOptions* o, bool* no_figures) {
@@ -62,6 +66,45 @@ void AddEstimationOptions(CLI::App& app, experiment::EstimationOptions* o) {
 void AddFoldOptions(CLI::App& app, std::string* fold, int* jobs) {
   app.add_option("--fold", *fold, "Run only fold K (0-based), or 'env' for $SLURM_ARRAY_TASK_ID / $HANDPOSE_FOLD");
   app.add_option("--jobs", *jobs, "Folds run in parallel as child processes (--threads split between them)")->capture_default_str();
+}
+
+void AddSubmitOptions(CLI::App& app, SubmitCli* s) {
+  app.add_option("--submit", s->submit, "Submit the folds as a job array and the merge after them instead of running: slurm")
+      ->check(CLI::IsMember({"slurm"}));
+  app.add_option("--partition", s->slurm.partition, "sbatch --partition (default: the cluster's)");
+  app.add_option("--time", s->slurm.time, "sbatch --time per fold task and for the merge, e.g. 04:00:00");
+  app.add_option("--cpus-per-task", s->slurm.cpus_per_task, "sbatch --cpus-per-task (the tasks' --threads default)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 4096));
+  app.add_option("--mem", s->slurm.mem, "sbatch --mem per task, e.g. 8G");
+  app.add_option("--account", s->slurm.account, "sbatch --account");
+  app.add_option("--sbatch-arg", s->slurm.sbatch_args, "Any other sbatch option, once per option: --sbatch-arg=--qos=normal")
+      ->expected(1)
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
+  app.add_flag("--dry-run", s->slurm.dry_run, "With --submit: write DIR/slurm/*.sbatch and print the sbatch commands; submit nothing");
+}
+
+void Submit(const SubmitCli& s, const experiment::Plan& plan, cli::RunContext& ctx) {
+  const experiment::SlurmSubmission sub = experiment::SubmitPlanToSlurm(plan, s.slurm);
+  auto& j = ctx.summary();
+  j["submit"] = "slurm";
+  j["dry_run"] = s.slurm.dry_run;
+  j["num_folds"] = plan.folds.size();
+  for (const auto& f : plan.folds) j["fold_names"].push_back(f.name);
+  j["folds_job_id"] = sub.folds_job_id;
+  j["merge_job_id"] = sub.merge_job_id;
+  j["folds_command"] = sub.folds_command;
+  j["merge_command"] = sub.merge_command;
+  ctx.AddOutput("folds_sbatch", sub.scripts.folds.string());
+  ctx.AddOutput("merge_sbatch", sub.scripts.merge.string());
+  if (ctx.common().json) return;
+  if (s.slurm.dry_run) {
+    std::printf("%s", sub.shell_commands.c_str());
+    if (!sub.shell_commands.empty() && sub.shell_commands.back() != '\n') std::printf("\n");
+  } else {
+    std::printf("folds job %s (%zu array tasks), merge job %s (afterok)\n", sub.folds_job_id.c_str(), plan.folds.size(),
+                sub.merge_job_id.c_str());
+  }
 }
 
 }  // namespace handpose::crossval

@@ -7,6 +7,7 @@
 #include "handpose/cli/app.hpp"
 #include "handpose/experiment/estimation.hpp"
 #include "handpose/experiment/grasp.hpp"
+#include "handpose/experiment/slurm.hpp"
 
 namespace handpose::crossval {
 
@@ -14,6 +15,16 @@ void AddGraspOptions(CLI::App& app, experiment::GraspOptions* o, bool* no_figure
 void AddEstimationOptions(CLI::App& app, experiment::EstimationOptions* o);
 // --fold K | env, and --jobs (not for plan).
 void AddFoldOptions(CLI::App& app, std::string* fold, int* jobs);
+
+// --submit slurm and the sbatch options (docs/slurm.md).
+struct SubmitCli {
+  std::string submit;  // "" (run here) | "slurm"
+  experiment::SlurmOptions slurm;
+};
+void AddSubmitOptions(CLI::App& app, SubmitCli* s);
+// Submits the planned run, fills the --json summary and prints the job ids (or, with
+// --dry-run, the sbatch commands) unless --json.
+void Submit(const SubmitCli& s, const experiment::Plan& plan, cli::RunContext& ctx);
 
 // Seed, threads, progress, tool name, configuration and command line from the context.
 template <typename Options>

@@ -280,5 +280,35 @@ TEST_F(CrossvalCli, ConfigPathsAreRelativeToTheConfigFile) {
   ::unsetenv("HANDPOSE_BIN_DIR");
 }
 
+// --submit slurm --dry-run writes the two scripts from the plan and prints the sbatch
+// commands; the array's command is this one with --fold env and without the submission options.
+TEST_F(CrossvalCli, SubmitSlurmDryRun) {
+  auto r = RunApp("handpose-crossval", {"grasp", "--data", P("samples.h5"), "--split", "subject", "--networks", "centroid",
+                                        "--no-figures", "--report", P("s"), "--submit", "slurm", "--dry-run", "--partition", "short",
+                                        "--time", "01:00:00", "--sbatch-arg=--qos=normal", "--json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const json j = json::parse(r.out);
+  EXPECT_EQ(j["num_folds"], 3);
+  EXPECT_EQ(j["folds_job_id"], "");
+  const std::string folds = testing::ReadText(dir_ / "s" / "slurm" / "folds.sbatch");
+  EXPECT_NE(folds.find("#SBATCH --array=0-2"), std::string::npos) << folds;
+  EXPECT_NE(folds.find("#SBATCH --partition=short"), std::string::npos) << folds;
+  EXPECT_NE(folds.find("#SBATCH --qos=normal"), std::string::npos) << folds;
+  EXPECT_NE(folds.find("--fold env"), std::string::npos) << folds;
+  EXPECT_EQ(folds.find("--submit"), std::string::npos) << folds;
+  EXPECT_EQ(folds.find("--dry-run"), std::string::npos) << folds;
+  EXPECT_EQ(folds.find("--partition short"), std::string::npos) << folds;
+  EXPECT_NE(testing::ReadText(dir_ / "s" / "slurm" / "merge.sbatch").find("merge --report"), std::string::npos);
+  EXPECT_FALSE(fs::exists(dir_ / "s" / "folds"));  // nothing ran
+  // Without sbatch on PATH a real submission is a usage error that says so.
+  const std::string path = std::getenv("PATH") ? std::getenv("PATH") : "";
+  ::setenv("PATH", "/nonexistent", 1);
+  r = RunApp("handpose-crossval", {"grasp", "--data", P("samples.h5"), "--split", "subject", "--networks", "centroid",
+                                   "--no-figures", "--report", P("s2"), "--submit", "slurm"});
+  ::setenv("PATH", path.c_str(), 1);
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_NE(r.err.find("sbatch"), std::string::npos) << r.err;
+}
+
 }  // namespace
 }  // namespace handpose::eval

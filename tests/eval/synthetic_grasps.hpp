@@ -7,6 +7,8 @@
 #include <cmath>
 #include <string>
 
+#include <fmt/format.h>
+
 #include "handpose/core/rng.hpp"
 #include "handpose/io/grasp_samples.hpp"
 
@@ -31,7 +33,9 @@ inline io::GraspSamples SyntheticGrasps(const SyntheticGraspOptions& o = {}) {
   for (int subj = 0; subj < o.subjects; ++subj)
     for (int obj = 0; obj < o.objects; ++obj) {
       const auto trial = static_cast<std::int32_t>(s.trial_names.size());
-      s.trial_names.push_back("s" + std::to_string(subj + 1) + "-o" + std::to_string(obj + 1));
+      // fmt rather than "s" + std::to_string(...) + ...: GCC 12 -O3 reports a false
+      // -Warray-bounds in that concatenation once the test PCH is in (GCC PR 105651 family).
+      s.trial_names.push_back(fmt::format("s{}-o{}", subj + 1, obj + 1));
       int f = 0;
       for (int rep = 0; rep < o.repeats; ++rep)
         for (int k0 = 0; k0 < o.classes; ++k0) {

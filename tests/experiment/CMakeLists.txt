@@ -3,6 +3,13 @@ if(TARGET handpose::experiment)
   # Starts a real one-node Slurm (scripts/slurm-local) and runs handpose-crossval's folds
   # through it; `ctest -L slurm` picks it out.
   set_tests_properties(experiment/slurm_cluster PROPERTIES LABELS "experiment;slurm" TIMEOUT 900)
+  # GCC 12 at -O3 reports false -Wstringop-overflow / -Warray-bounds inside libstdc++'s
+  # string copies (a memcpy bound above PTRDIFF_MAX) in the shared test data headers
+  # (../prediction/toy_grasps.hpp) once the test PCH is in; the same family as the
+  # -Wrestrict false positive of GCC PR 105651 that handpose_set_warnings already disables.
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+    target_compile_options(test_experiment PRIVATE -Wno-stringop-overflow -Wno-array-bounds)
+  endif()
   if(TARGET handpose-crossval)
     add_dependencies(test_experiment handpose-crossval)
   endif()
