@@ -29,9 +29,10 @@ function(handpose_glob_tests module)
     <fmt/format.h> <filesystem> <string> <vector> <map> <memory> <functional>)
   # With gtest's headers first (the PCH), GCC 12 inlines libstdc++'s basic_string move into
   # tests/estimation/cli_test.cpp differently and reports a -Warray-bounds false positive
-  # inside char_traits::copy (the same family as the -Wrestrict one in HandposeHelpers).
+  # inside char_traits::copy, and -Wstringop-overflow with it (the family of the -Wrestrict
+  # one in HandposeHelpers).
   if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
-    target_compile_options(${target} PRIVATE -Wno-array-bounds)
+    target_compile_options(${target} PRIVATE -Wno-array-bounds -Wno-stringop-overflow)
   endif()
 
   set(seen_suites "")
