@@ -59,6 +59,10 @@ void WriteFileAtomic(const std::filesystem::path& path, std::string_view content
 }
 
 std::string ReadFile(const std::filesystem::path& path) {
+  // A directory opens as an empty stream on Linux: say what it is, not "empty file".
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec))
+    throw IoError(fmt::format("{}: is a directory, expected a file", path.string()));
   std::ifstream f(path, std::ios::binary);
   if (!f) throw IoError(fmt::format("{}: cannot open: {}", path.string(),
                                     std::filesystem::exists(path) ? "permission denied" : "no such file"));

@@ -9,6 +9,7 @@
 
 #include "gaze_text_internal.hpp"
 #include "handpose/core/error.hpp"
+#include "input_limits.hpp"
 
 namespace handpose::io {
 
@@ -54,16 +55,16 @@ struct Csv {
   double Number(const std::vector<std::string>& row, std::size_t c, std::size_t line) const {
     const auto v = gaze_text::ParseDouble(row[c]);
     if (!v || !std::isfinite(*v)) {
-      throw InputError::At(file, LineLabel(line), fmt::format("a finite number in column '{}'", cols.names()[c]),
-                           fmt::format("'{}'", row[c]));
+      throw InputError::At(file, LineLabel(line), fmt::format("a finite number in column {}", detail::Quote(cols.names()[c])),
+                           detail::Quote(row[c]));
     }
     return *v;
   }
   std::int64_t Integer(const std::vector<std::string>& row, std::size_t c, std::size_t line) const {
     const auto v = gaze_text::ParseInt(row[c]);
     if (!v) {
-      throw InputError::At(file, LineLabel(line), fmt::format("an integer in column '{}'", cols.names()[c]),
-                           fmt::format("'{}'", row[c]));
+      throw InputError::At(file, LineLabel(line), fmt::format("an integer in column {}", detail::Quote(cols.names()[c])),
+                           detail::Quote(row[c]));
     }
     return *v;
   }
@@ -118,7 +119,7 @@ GraspAnnotationSet ReadGraspAnnotations(const fs::path& path, const AnnotationRe
     if (const auto id = gaze_text::ParseInt(grasp)) {
       if (*id < 1 || *id > static_cast<std::int64_t>(set.grasp_names.size())) {
         throw InputError::At(csv.file, LineLabel(line),
-                             fmt::format("a grasp id in 1..{}", set.grasp_names.size()), grasp);
+                             fmt::format("a grasp id in 1..{}", set.grasp_names.size()), detail::Quote(grasp));
       }
       a.grasp_id = static_cast<int>(*id);
     } else {
@@ -126,7 +127,7 @@ GraspAnnotationSet ReadGraspAnnotations(const fs::path& path, const AnnotationRe
       if (it == by_key.end()) {
         throw InputError::At(csv.file, LineLabel(line),
                              fmt::format("a grasp name among [{}] or an id", fmt::join(set.grasp_names, ", ")),
-                             fmt::format("'{}'", grasp));
+                             detail::Quote(grasp));
       }
       a.grasp_id = static_cast<int>(it->second) + 1;
     }
@@ -171,7 +172,7 @@ GraspAnnotationSet ReadGraspAnnotations(const fs::path& path, const AnnotationRe
     const bool overlap = frames ? q.begin <= p.end : q.begin < p.end;
     if (p.trial == q.trial && overlap) {
       throw InputError::At(csv.file, fmt::format("line {}", q.line),
-                           fmt::format("annotations of trial '{}' that do not overlap", q.trial),
+                           fmt::format("annotations of trial {} that do not overlap", detail::Quote(q.trial)),
                            fmt::format("begin {} inside line {} ({}..{})", q.begin, p.line, p.begin, p.end));
     }
   }
@@ -206,10 +207,10 @@ ObjectBoxTrack ReadObjectBoxes(const fs::path& path, const ObjectBoxReadOptions&
     const auto row = csv.Row(line);
     ObjectBox b;
     b.frame = csv.Integer(row, c_frame, line);
-    if (b.frame < 0) throw InputError::At(csv.file, LineLabel(line), "a frame index >= 0", row[c_frame]);
+    if (b.frame < 0) throw InputError::At(csv.file, LineLabel(line), "a frame index >= 0", detail::Quote(row[c_frame]));
     if (options.num_frames && b.frame >= *options.num_frames) {
       throw InputError::At(csv.file, LineLabel(line), fmt::format("a frame index < {} (the video length)", *options.num_frames),
-                           row[c_frame]);
+                           detail::Quote(row[c_frame]));
     }
     b.x_px = csv.Number(row, c_x, line);
     b.y_px = csv.Number(row, c_y, line);
@@ -246,7 +247,7 @@ ObjectBoxTrack ReadObjectBoxes(const fs::path& path, const ObjectBoxReadOptions&
       const auto& q = track.boxes[order[k]];
       if (p.frame == q.frame && p.object == q.object) {
         throw InputError::At(csv.file, LineLabel(lines[order[k]]),
-                             fmt::format("one box per frame and object (frame {}, object '{}')", q.frame, q.object),
+                             fmt::format("one box per frame and object (frame {}, object {})", q.frame, detail::Quote(q.object)),
                              fmt::format("a second one (first at {})", LineLabel(lines[order[k - 1]])));
       }
     }

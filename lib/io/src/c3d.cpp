@@ -11,12 +11,15 @@
 #include <limits>
 #include <map>
 #include <set>
+#include <unordered_map>
+#include <unordered_set>
 
 #include <fmt/format.h>
 
 #include "handpose/core/atomic_file.hpp"
 #include "handpose/core/error.hpp"
 #include "handpose/core/units.hpp"
+#include "input_limits.hpp"
 
 namespace handpose::io {
 namespace {
@@ -441,7 +444,9 @@ MocapRecording ReadC3d(const std::filesystem::path& path) {
     const std::int64_t s = as_u16(start_field[0]) + 65536 * as_u16(start_field[1]);
     const std::int64_t e = as_u16(end_field[0]) + 65536 * as_u16(end_field[1]);
     if (e >= s && s >= 0) {
-      if (e - s + 1 != header_frames || s != first_frame_header) rec.repairs.Add("c3d.frames_from_trial_fields");
+      // A zero first frame has header word 4 = 1 (header frames are 1-based).
+      const bool header_agrees = e - s + 1 == header_frames && (s == first_frame_header || (s == 0 && first_frame_header == 1));
+      if (!header_agrees) rec.repairs.Add("c3d.frames_from_trial_fields");
       first_frame = s;
       num_frames = e - s + 1;
       frames_source = "parameters TRIAL:ACTUAL_START_FIELD/ACTUAL_END_FIELD";
@@ -488,7 +493,10 @@ MocapRecording ReadC3d(const std::filesystem::path& path) {
   labels.resize(static_cast<std::size_t>(num_points));
   const std::string prefix = CommonPrefix(labels);
   {
-    std::set<std::string> seen;
+    std::unordered_set<std::string> seen;
+    // Next suffix to try per base label: each probe that fails hits a distinct
+    // existing name "base_n", so renaming k duplicates costs O(k), not O(k^2).
+    std::unordered_map<std::string, int> next_suffix;
     for (std::size_t i = 0; i < labels.size(); ++i) {
       labels[i] = StripPrefix(labels[i], prefix);
       if (labels[i].empty()) {
@@ -496,9 +504,9 @@ MocapRecording ReadC3d(const std::filesystem::path& path) {
         rec.repairs.Add("c3d.label_empty_named_by_index");
       }
       if (!seen.insert(labels[i]).second) {
-        int n = 2;
+        int& n = next_suffix.try_emplace(labels[i], 2).first->second;
         while (seen.count(fmt::format("{}_{}", labels[i], n))) ++n;
-        labels[i] = fmt::format("{}_{}", labels[i], n);
+        labels[i] = fmt::format("{}_{}", labels[i], n++);
         seen.insert(labels[i]);
         rec.repairs.Add("c3d.label_duplicate_renamed");
       }
@@ -527,7 +535,7 @@ MocapRecording ReadC3d(const std::filesystem::path& path) {
   }
   bool known = false;
   const double to_mm = LengthUnitToMm(units, &known);
-  if (!known) throw InputError::At(file, "parameter POINT:UNITS", "mm, cm, m or in", "'" + units + "'");
+  if (!known) throw InputError::At(file, "parameter POINT:UNITS", "mm, cm, m or in", detail::Quote(units));
   rec.metadata.source_point_units = units;
 
   // Which points are model outputs, and in which unit.
@@ -883,8 +891,13 @@ void WriteC3d(const std::filesystem::path& path, const MocapRecording& recording
   out[1] = 0x50;
   PutU16(out, 2, static_cast<std::uint16_t>(np));
   PutU16(out, 4, 0);
-  PutU16(out, 6, static_cast<std::uint16_t>(std::clamp<std::int64_t>(recording.first_frame, 1, 65535)));
-  PutU16(out, 8, static_cast<std::uint16_t>(std::clamp<std::int64_t>(last, 1, 65535)));
+  // Header frames are 1-based: a zero first frame is written as 1 and the last
+  // frame shifted with it, so that words 4-5 count the frames POINT:FRAMES holds
+  // (TRIAL:ACTUAL_*_FIELD keep the true numbers; the reader accepts this pair).
+  const std::int64_t header_first = std::clamp<std::int64_t>(recording.first_frame, 1, 65535);
+  const std::int64_t header_last = std::clamp<std::int64_t>(header_first + nf - 1, 1, 65535);
+  PutU16(out, 6, static_cast<std::uint16_t>(header_first));
+  PutU16(out, 8, static_cast<std::uint16_t>(header_last));
   PutU16(out, 10, 0);
   PutF32(out, 12, static_cast<float>(header_scale));
   PutU16(out, 16, static_cast<std::uint16_t>(data_start));

@@ -7,6 +7,7 @@
 #include "gaze_text_internal.hpp"
 #include "handpose/core/error.hpp"
 #include "handpose/io/gaze.hpp"
+#include "input_limits.hpp"
 
 namespace handpose::io {
 
@@ -61,8 +62,8 @@ GazeRecording ReadGazeCsv(const fs::path& path, const GazeCsvMapping& m, const G
     const auto num = [&](std::size_t c) {
       const auto v = gaze_text::ParseDouble(f[c]);
       if (!v || !std::isfinite(*v)) {
-        throw InputError::At(file, LineLabel(line), fmt::format("a finite number in column '{}'", cols.names()[c]),
-                             fmt::format("'{}'", f[c]));
+        throw InputError::At(file, LineLabel(line), fmt::format("a finite number in column {}", detail::Quote(cols.names()[c])),
+                             detail::Quote(f[c]));
       }
       return *v;
     };

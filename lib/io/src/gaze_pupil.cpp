@@ -11,6 +11,7 @@
 #include "handpose/core/error.hpp"
 #include "handpose/io/gaze.hpp"
 #include "handpose/io/npy.hpp"
+#include "input_limits.hpp"
 
 namespace handpose::io {
 
@@ -57,8 +58,8 @@ struct PupilTable {
   double Number(const std::vector<std::string>& row, std::size_t col, std::size_t line) const {
     const auto v = ParseDouble(row[col]);
     if (!v || !std::isfinite(*v)) {
-      throw InputError::At(file, LineLabel(line), fmt::format("a finite number in column '{}'", columns.names()[col]),
-                           fmt::format("'{}'", row[col]));
+      throw InputError::At(file, LineLabel(line), fmt::format("a finite number in column {}", detail::Quote(columns.names()[col])),
+                           detail::Quote(row[col]));
     }
     return *v;
   }
@@ -66,8 +67,8 @@ struct PupilTable {
   std::int64_t Integer(const std::vector<std::string>& row, std::size_t col, std::size_t line) const {
     const auto v = ParseInt(row[col]);
     if (!v) {
-      throw InputError::At(file, LineLabel(line), fmt::format("an integer in column '{}'", columns.names()[col]),
-                           fmt::format("'{}'", row[col]));
+      throw InputError::At(file, LineLabel(line), fmt::format("an integer in column {}", detail::Quote(columns.names()[col])),
+                           detail::Quote(row[col]));
     }
     return *v;
   }
@@ -162,18 +163,13 @@ GazeRecording ReadPupilGazeCsv(const fs::path& path, const GazeReadOptions& opti
 
 PupilRecordingInfo ReadPupilInfo(const fs::path& path) {
   const std::string file = path.string();
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(ReadFile(path));
-  } catch (const nlohmann::json::parse_error& e) {
-    throw InputError::At(file, "", "valid JSON", e.what());
-  }
+  nlohmann::json j = detail::ParseJson(ReadFile(path), file, "", "valid JSON");
   const auto number = [&](const char* key, bool required) -> double {
     if (!j.contains(key)) {
       if (required) throw InputError::At(file, key, "a number", "no such key");
       return 0;
     }
-    if (!j[key].is_number()) throw InputError::At(file, key, "a number", j[key].dump());
+    if (!j[key].is_number()) throw InputError::At(file, key, "a number", detail::QuoteJson(j[key]));
     return j[key].get<double>();
   };
   PupilRecordingInfo info;

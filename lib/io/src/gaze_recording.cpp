@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <numeric>
 
 #include <toml++/toml.h>
@@ -224,8 +225,8 @@ GazeCsvMapping MappingFromTable(const toml::table& t, const std::string& source,
   const auto w = t["frame_width_px"].value<std::int64_t>();
   const auto h = t["frame_height_px"].value<std::int64_t>();
   if (t["frame_width_px"] || t["frame_height_px"]) {
-    if (!w || !h || *w <= 0 || *h <= 0) {
-      throw ConfigError(fmt::format("{}: frame_width_px/frame_height_px: expected two positive integers", source));
+    if (!w || !h || *w <= 0 || *h <= 0 || *w > std::numeric_limits<int>::max() || *h > std::numeric_limits<int>::max()) {
+      throw ConfigError(fmt::format("{}: frame_width_px/frame_height_px: expected two positive integers below 2^31", source));
     }
     m.frame_size = FrameSize{static_cast<int>(*w), static_cast<int>(*h)};
   }
@@ -276,8 +277,8 @@ GazeRecording ReadDescriptor(const fs::path& path, const GazeReadOptions& option
   const auto w = (*t)["frame_width_px"].value<std::int64_t>();
   const auto h = (*t)["frame_height_px"].value<std::int64_t>();
   if (w || h) {
-    if (!w || !h || *w <= 0 || *h <= 0) {
-      throw ConfigError(fmt::format("{}: frame_width_px/frame_height_px: expected two positive integers", source));
+    if (!w || !h || *w <= 0 || *h <= 0 || *w > std::numeric_limits<int>::max() || *h > std::numeric_limits<int>::max()) {
+      throw ConfigError(fmt::format("{}: frame_width_px/frame_height_px: expected two positive integers below 2^31", source));
     }
     o.frame_size = FrameSize{static_cast<int>(*w), static_cast<int>(*h)};
   }

@@ -11,6 +11,7 @@
 #include "handpose/core/error.hpp"
 #include "handpose/core/logging.hpp"
 #include "handpose/io/gaze.hpp"
+#include "input_limits.hpp"
 
 namespace handpose::io {
 
@@ -60,8 +61,12 @@ GazeRecording ReadSmiText(const fs::path& path, const GazeReadOptions& options) 
       }
     }
     if (key == "Sample Rate" && nums.size() == 1 && nums[0] > 0) header_rate_hz = nums[0];
-    if (key == "Calibration Area" && nums.size() == 2 && nums[0] > 0 && nums[1] > 0) {
-      header_size = FrameSize{static_cast<int>(nums[0]), static_cast<int>(nums[1])};
+    if (key == "Calibration Area" && nums.size() == 2) {
+      const auto w = detail::ToIntegral<int>(nums[0]), h = detail::ToIntegral<int>(nums[1]);
+      if (!w || !h || *w <= 0 || *h <= 0 || *w != nums[0] || *h != nums[1])
+        throw InputError::At(file, LineLabel(line), "'## Calibration Area: W H' with two whole pixel counts in 1..2147483647",
+                             detail::Quote(lines[line]));
+      header_size = FrameSize{*w, *h};
     }
   }
   while (line < lines.size() && TrimView(lines[line]).empty()) ++line;
@@ -127,8 +132,8 @@ GazeRecording ReadSmiText(const fs::path& path, const GazeReadOptions& options) 
     const auto num = [&](std::size_t c) {
       const auto v = gaze_text::ParseDouble(f[c]);
       if (!v || !std::isfinite(*v)) {
-        throw InputError::At(file, LineLabel(line), fmt::format("a number in column '{}'", cols.names()[c]),
-                             fmt::format("'{}'", f[c]));
+        throw InputError::At(file, LineLabel(line), fmt::format("a number in column {}", detail::Quote(cols.names()[c])),
+                             detail::Quote(f[c]));
       }
       return *v;
     };

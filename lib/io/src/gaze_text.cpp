@@ -6,6 +6,7 @@
 
 #include "gaze_text_internal.hpp"
 #include "handpose/core/atomic_file.hpp"
+#include "input_limits.hpp"
 
 namespace handpose::io::gaze_text {
 
@@ -110,6 +111,13 @@ std::optional<std::size_t> ColumnIndex::FindAny(std::initializer_list<std::strin
   return std::nullopt;
 }
 
-std::string ColumnIndex::Joined() const { return fmt::format("{}", fmt::join(names_, ",")); }
+// The header row is file content, possibly of an unrelated file named by
+// mistake (or on purpose): a row without a single delimiter is not a header
+// row and is not echoed at all; a real one is cut to kMaxQuotedChars.
+std::string ColumnIndex::Joined() const {
+  if (names_.size() < 2)
+    return fmt::format("one field of {} bytes, no delimiter", names_.empty() ? 0 : names_[0].size());
+  return detail::Cut(fmt::format("{}", fmt::join(names_, ",")));
+}
 
 }  // namespace handpose::io::gaze_text

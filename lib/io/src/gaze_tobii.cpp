@@ -17,6 +17,7 @@
 #include "handpose/core/error.hpp"
 #include "handpose/core/logging.hpp"
 #include "handpose/io/gaze.hpp"
+#include "input_limits.hpp"
 
 namespace handpose::io {
 
@@ -29,13 +30,24 @@ namespace {
 // zlib. A truncated or corrupt stream is an InputError, not a short read.
 std::string ReadMaybeGzip(const fs::path& path) {
   std::error_code ec;
+  if (fs::is_directory(path, ec)) throw IoError(fmt::format("{}: is a directory, expected a file", path.string()));
   if (!fs::is_regular_file(path, ec)) throw IoError(fmt::format("{}: no such file", path.string()));
   gzFile f = gzopen(path.c_str(), "rb");
   if (f == nullptr) throw IoError(fmt::format("{}: cannot open", path.string()));
   std::string out;
   char buf[1 << 16];
   int n = 0;
-  while ((n = gzread(f, buf, sizeof(buf))) > 0) out.append(buf, static_cast<std::size_t>(n));
+  // A gzip stream inflates up to ~1000x: bound the result, not only the file (a
+  // Glasses 2 recording writes ~0.1 MB/s of livedata, so the limit is ~3 hours).
+  constexpr std::size_t kMaxDecompressedBytes = std::size_t{1} << 30;
+  while ((n = gzread(f, buf, sizeof(buf))) > 0) {
+    out.append(buf, static_cast<std::size_t>(n));
+    if (out.size() > kMaxDecompressedBytes) {
+      gzclose(f);
+      throw InputError::At(path.string(), "", "at most 1 GiB of (decompressed) livedata (docs/gaze-formats.md)",
+                           fmt::format("more than {} bytes", kMaxDecompressedBytes));
+    }
+  }
   int err = Z_OK;
   const char* msg = gzerror(f, &err);
   const std::string message = msg ? msg : "";
@@ -48,11 +60,7 @@ std::string ReadMaybeGzip(const fs::path& path) {
 }
 
 json ReadJsonFile(const fs::path& path) {
-  try {
-    return json::parse(ReadFile(path));
-  } catch (const json::parse_error& e) {
-    throw InputError::At(path.string(), "", "valid JSON", e.what());
-  }
+  return detail::ParseJson(ReadFile(path), path.string(), "", "valid JSON");
 }
 
 struct Pending {
@@ -66,7 +74,7 @@ struct Pending {
 
 Eigen::Vector3d Vec3(const json& v, const std::string& file, std::size_t line, const char* key) {
   if (!v.is_array() || v.size() != 3 || !v[0].is_number() || !v[1].is_number() || !v[2].is_number()) {
-    throw InputError::At(file, gaze_text::LineLabel(line), fmt::format("'{}' as an array of 3 numbers", key), v.dump());
+    throw InputError::At(file, gaze_text::LineLabel(line), fmt::format("'{}' as an array of 3 numbers", key), detail::QuoteJson(v));
   }
   return {v[0].get<double>(), v[1].get<double>(), v[2].get<double>()};
 }
@@ -95,22 +103,17 @@ GazeRecording ReadTobiiLivedata(const fs::path& path, const GazeReadOptions& opt
   std::size_t packets_without_gp = 0, other_packets = 0;
   for (std::size_t line = 0; line < lines.size(); ++line) {
     if (gaze_text::TrimView(lines[line]).empty()) continue;
-    json o;
-    try {
-      o = json::parse(lines[line]);
-    } catch (const json::parse_error& e) {
-      throw InputError::At(file, gaze_text::LineLabel(line), "one JSON object per line", e.what());
-    }
+    json o = detail::ParseJson(lines[line], file, gaze_text::LineLabel(line), "one JSON object per line");
     if (!o.is_object() || !o.contains("ts") || !o["ts"].is_number_integer() || !o.contains("s") ||
         !o["s"].is_number_integer()) {
       throw InputError::At(file, gaze_text::LineLabel(line), "an object with integer 'ts' and 's'",
-                           lines[line].substr(0, 120));
+                           detail::Quote(lines[line]));
     }
     const std::int64_t ts = o["ts"].get<std::int64_t>();
     const bool ok = o["s"].get<std::int64_t>() == 0;
     if (o.contains("vts")) {
       if (!o["vts"].is_number_integer()) {
-        throw InputError::At(file, gaze_text::LineLabel(line), "an integer 'vts'", o["vts"].dump());
+        throw InputError::At(file, gaze_text::LineLabel(line), "an integer 'vts'", detail::QuoteJson(o["vts"]));
       }
       rec.video_sync.push_back({static_cast<double>(ts) * 1e-6, static_cast<double>(o["vts"].get<std::int64_t>()) * 1e-6});
       continue;
@@ -125,7 +128,7 @@ GazeRecording ReadTobiiLivedata(const fs::path& path, const GazeReadOptions& opt
     std::int64_t key = ts;
     if (o.contains("gidx")) {
       if (!o["gidx"].is_number_integer()) {
-        throw InputError::At(file, gaze_text::LineLabel(line), "an integer 'gidx'", o["gidx"].dump());
+        throw InputError::At(file, gaze_text::LineLabel(line), "an integer 'gidx'", detail::QuoteJson(o["gidx"]));
       }
       key = o["gidx"].get<std::int64_t>();
     }
@@ -133,7 +136,7 @@ GazeRecording ReadTobiiLivedata(const fs::path& path, const GazeReadOptions& opt
     if (o.contains("gp")) {
       const json& v = o["gp"];
       if (!v.is_array() || v.size() != 2 || !v[0].is_number() || !v[1].is_number()) {
-        throw InputError::At(file, gaze_text::LineLabel(line), "'gp' as an array of 2 numbers", v.dump());
+        throw InputError::At(file, gaze_text::LineLabel(line), "'gp' as an array of 2 numbers", detail::QuoteJson(v));
       }
       if (p.has_gp) {
         throw InputError::At(file, gaze_text::LineLabel(line), fmt::format("one gp packet per gidx {}", key),
@@ -204,7 +207,7 @@ GazeRecording ReadTobiiLivedata(const fs::path& path, const GazeReadOptions& opt
     const json r = ReadJsonFile(rec_json);
     const auto int_key = [&](const char* key) -> std::optional<std::int64_t> {
       if (!r.contains(key)) return std::nullopt;
-      if (!r[key].is_number_integer()) throw InputError::At(rec_json.string(), key, "an integer", r[key].dump());
+      if (!r[key].is_number_integer()) throw InputError::At(rec_json.string(), key, "an integer", detail::QuoteJson(r[key]));
       return r[key].get<std::int64_t>();
     };
     const auto samples = int_key("rec_et_samples");

@@ -9,6 +9,7 @@
 #include "gaze_text_internal.hpp"
 #include "handpose/core/atomic_file.hpp"
 #include "handpose/core/error.hpp"
+#include "input_limits.hpp"
 
 namespace handpose::io {
 
@@ -34,9 +35,9 @@ std::optional<Eigen::Vector3d> Vec(const json& parent, const char* key, const Ct
     out = {v["x"].get<double>(), v["y"].get<double>(), v["z"].get<double>()};
   } else {
     throw InputError::At(c.file, c.record, fmt::format("'{}' as [x,y,z] or {{x,y,z}} numbers", key),
-                         v.dump().substr(0, 80));
+                         detail::QuoteJson(v));
   }
-  if (!out.allFinite()) throw InputError::At(c.file, c.record, fmt::format("finite '{}'", key), v.dump());
+  if (!out.allFinite()) throw InputError::At(c.file, c.record, fmt::format("finite '{}'", key), detail::QuoteJson(v));
   return out;
 }
 
@@ -55,16 +56,17 @@ std::int64_t Int(const json& parent, const char* key, const Ctx& c, bool require
   }
   const json& v = parent[key];
   if (v.is_number_integer()) return v.get<std::int64_t>();
-  if (v.is_number_float() && std::isfinite(v.get<double>()) && v.get<double>() == std::floor(v.get<double>())) {
-    return static_cast<std::int64_t>(v.get<double>());
+  if (v.is_number_float()) {
+    const double d = v.get<double>();
+    if (const auto i = detail::ToIntegral<std::int64_t>(d); i && d == std::floor(d)) return *i;
   }
-  throw InputError::At(c.file, c.record, fmt::format("an integer '{}'", key), v.dump());
+  throw InputError::At(c.file, c.record, fmt::format("an integer '{}' (64-bit)", key), detail::QuoteJson(v));
 }
 
 const json& Array(const json& parent, const char* key, const Ctx& c) {
   static const json kEmpty = json::array();
   if (!parent.contains(key) || parent[key].is_null()) return kEmpty;
-  if (!parent[key].is_array()) throw InputError::At(c.file, c.record, fmt::format("'{}' as an array", key), parent[key].dump().substr(0, 80));
+  if (!parent[key].is_array()) throw InputError::At(c.file, c.record, fmt::format("'{}' as an array", key), detail::QuoteJson(parent[key]));
   return parent[key];
 }
 
@@ -79,15 +81,15 @@ void DeriveWrist(LeapHand& h) {
 }
 
 LeapFrame PlaybackFrame(const json& f, const Ctx& c) {
-  if (!f.is_object()) throw InputError::At(c.file, c.record, "a frame object", f.dump().substr(0, 80));
+  if (!f.is_object()) throw InputError::At(c.file, c.record, "a frame object", detail::QuoteJson(f));
   LeapFrame frame;
   frame.id = Int(f, "id", c, false);
   if (!f.contains("timestamp") || !f["timestamp"].is_number()) {
-    throw InputError::At(c.file, c.record, "a numeric 'timestamp' (µs)", f.contains("timestamp") ? f["timestamp"].dump() : "none");
+    throw InputError::At(c.file, c.record, "a numeric 'timestamp' (µs)", f.contains("timestamp") ? detail::QuoteJson(f["timestamp"]) : "none");
   }
   frame.time_s = f["timestamp"].get<double>() * 1e-6;
   for (const json& hj : Array(f, "hands", c)) {
-    if (!hj.is_object()) throw InputError::At(c.file, c.record, "hand objects", hj.dump().substr(0, 80));
+    if (!hj.is_object()) throw InputError::At(c.file, c.record, "hand objects", detail::QuoteJson(hj));
     LeapHand h;
     h.id = Int(hj, "id", c, true);
     if (hj.contains("type") && hj["type"].is_string()) {
@@ -101,7 +103,7 @@ LeapFrame PlaybackFrame(const json& f, const Ctx& c) {
     frame.hands.push_back(std::move(h));
   }
   for (const json& pj : Array(f, "pointables", c)) {
-    if (!pj.is_object()) throw InputError::At(c.file, c.record, "pointable objects", pj.dump().substr(0, 80));
+    if (!pj.is_object()) throw InputError::At(c.file, c.record, "pointable objects", detail::QuoteJson(pj));
     if (pj.contains("tool") && pj["tool"].is_boolean() && pj["tool"].get<bool>()) continue;
     const std::int64_t hand_id = Int(pj, "handId", c, true);
     LeapFinger fi;
@@ -127,15 +129,15 @@ LeapFrame PlaybackFrame(const json& f, const Ctx& c) {
 }
 
 LeapFrame WebVisualizerFrame(const json& f, const Ctx& c) {
-  if (!f.is_object()) throw InputError::At(c.file, c.record, "a 'frame' object", f.dump().substr(0, 80));
+  if (!f.is_object()) throw InputError::At(c.file, c.record, "a 'frame' object", detail::QuoteJson(f));
   LeapFrame frame;
   frame.id = Int(f, "id", c, false);
   if (!f.contains("timestamp") || !f["timestamp"].is_number()) {
-    throw InputError::At(c.file, c.record, "a numeric 'timestamp' (µs)", f.contains("timestamp") ? f["timestamp"].dump() : "none");
+    throw InputError::At(c.file, c.record, "a numeric 'timestamp' (µs)", f.contains("timestamp") ? detail::QuoteJson(f["timestamp"]) : "none");
   }
   frame.time_s = f["timestamp"].get<double>() * 1e-6;
   for (const json& hj : Array(f, "hands", c)) {
-    if (!hj.is_object()) throw InputError::At(c.file, c.record, "hand objects", hj.dump().substr(0, 80));
+    if (!hj.is_object()) throw InputError::At(c.file, c.record, "hand objects", detail::QuoteJson(hj));
     LeapHand h;
     h.id = Int(hj, "id", c, false);
     if (hj.contains("palm") && !hj["palm"].is_null()) {
@@ -144,7 +146,7 @@ LeapFrame WebVisualizerFrame(const json& f, const Ctx& c) {
     }
     h.palm_normal = UnitVec(hj, "normal", c);
     for (const json& fj : Array(hj, "fingers", c)) {
-      if (!fj.is_object()) throw InputError::At(c.file, c.record, "finger objects", fj.dump().substr(0, 80));
+      if (!fj.is_object()) throw InputError::At(c.file, c.record, "finger objects", detail::QuoteJson(fj));
       if (fj.contains("isTool") && fj["isTool"].is_boolean() && fj["isTool"].get<bool>()) continue;
       LeapFinger fi;
       fi.id = Int(fj, "id", c, false);
@@ -207,6 +209,7 @@ LeapRecording ReadLeapRecording(const fs::path& path) {
   bool line_format = false;
   for (const auto& l : lines) {
     if (gaze_text::TrimView(l).empty()) continue;
+    if (detail::JsonNestingDepth(l, detail::kMaxJsonNesting) > detail::kMaxJsonNesting) break;
     const json first = json::parse(l, nullptr, /*allow_exceptions=*/false);
     line_format = first.is_object() && first.contains("state");
     break;
@@ -217,14 +220,9 @@ LeapRecording ReadLeapRecording(const fs::path& path) {
     for (std::size_t i = 0; i < lines.size(); ++i) {
       if (gaze_text::TrimView(lines[i]).empty()) continue;
       const Ctx c{file, gaze_text::LineLabel(i)};
-      json o;
-      try {
-        o = json::parse(lines[i]);
-      } catch (const json::parse_error& e) {
-        throw InputError::At(file, c.record, "one JSON object per line", e.what());
-      }
+      const json o = detail::ParseJson(lines[i], file, c.record, "one JSON object per line");
       if (!o.is_object() || !o.contains("state") || !o["state"].is_string()) {
-        throw InputError::At(file, c.record, "an object with a 'state' string", lines[i].substr(0, 80));
+        throw InputError::At(file, c.record, "an object with a 'state' string", detail::Quote(lines[i]));
       }
       if (o["state"].get<std::string>() != "frame") {
         ++rec.non_frame_lines;
@@ -242,12 +240,8 @@ LeapRecording ReadLeapRecording(const fs::path& path) {
         "24-D vector can be formed");
   } else {
     rec.format = LeapFormat::kPlayback;
-    json root;
-    try {
-      root = json::parse(text);
-    } catch (const json::parse_error& e) {
-      throw InputError::At(file, "", "a leapjs-playback JSON document or one JSON object per line", e.what());
-    }
+    const json root =
+        detail::ParseJson(text, file, "", "a leapjs-playback JSON document or one JSON object per line");
     if (!root.is_object() || !root.contains("frames") || !root["frames"].is_array()) {
       throw InputError::At(file, "", "an object with a 'frames' array (leapjs-playback)",
                            root.is_object() ? "no 'frames' array" : "another JSON value");
@@ -264,7 +258,7 @@ LeapRecording ReadLeapRecording(const fs::path& path) {
           throw InputError::At(file, c.record,
                                "a frame object or a one-element array holding one (the packed/compressed "
                                "leapjs-playback layout is not supported)",
-                               fj->dump().substr(0, 80));
+                               detail::QuoteJson(*fj));
         }
         fj = &(*fj)[0];
       }

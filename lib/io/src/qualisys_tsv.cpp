@@ -12,6 +12,7 @@
 
 #include "handpose/core/atomic_file.hpp"
 #include "handpose/core/error.hpp"
+#include "input_limits.hpp"
 
 namespace handpose::io {
 namespace {
@@ -75,10 +76,10 @@ MocapRecording ReadQualisysTsv(const std::filesystem::path& path) {
     auto it = header.find(key);
     return it == header.end() || it->second.empty() ? std::string() : it->second[0];
   };
-  if (header.empty()) fail(0, 0, "a Qualisys header line such as NO_OF_FRAMES", lines.empty() ? "an empty file" : "'" + lines[0].substr(0, 40) + "'");
+  if (header.empty()) fail(0, 0, "a Qualisys header line such as NO_OF_FRAMES", lines.empty() ? "an empty file" : detail::Quote(lines[0]));
   double rate = 0;
   if (!ParseDouble(value("FREQUENCY"), &rate) || !(rate > 0) || !std::isfinite(rate))
-    throw InputError::At(file, "header FREQUENCY", "a positive number", "'" + value("FREQUENCY") + "'");
+    throw InputError::At(file, "header FREQUENCY", "a positive number", detail::Quote(value("FREQUENCY")));
   auto names_it = header.find("MARKER_NAMES");
   if (names_it == header.end()) throw InputError::At(file, "header MARKER_NAMES", "marker names", "no such line");
   std::vector<std::string> names = names_it->second;
@@ -86,10 +87,10 @@ MocapRecording ReadQualisysTsv(const std::filesystem::path& path) {
   if (names.empty()) throw InputError::At(file, "header MARKER_NAMES", "at least one marker name", "none");
   if (!value("NO_OF_MARKERS").empty() && value("NO_OF_MARKERS") != std::to_string(names.size()))
     throw InputError::At(file, "header NO_OF_MARKERS", fmt::format("{} (the MARKER_NAMES count)", names.size()),
-                         value("NO_OF_MARKERS"));
+                         detail::Quote(value("NO_OF_MARKERS")));
   const std::string data_included = value("DATA_INCLUDED");
   if (!data_included.empty() && data_included != "3D")
-    throw InputError::At(file, "header DATA_INCLUDED", "3D", data_included);
+    throw InputError::At(file, "header DATA_INCLUDED", "3D", detail::Quote(data_included));
   const std::size_t m = names.size();
   // Column row "Frame Time name X ..." (QTM >= 2.x); older exports go straight to numbers.
   std::size_t col0 = 0;
@@ -115,8 +116,10 @@ MocapRecording ReadQualisysTsv(const std::filesystem::path& path) {
     if (has_frame_column) {
       std::int64_t frame = 0;
       auto [ptr, ec] = std::from_chars(cells[0].data(), cells[0].data() + cells[0].size(), frame);
-      if (ec != std::errc() || ptr != cells[0].data() + cells[0].size()) fail(i, 0, "a frame number", "'" + cells[0] + "'");
+      if (ec != std::errc() || ptr != cells[0].data() + cells[0].size()) fail(i, 0, "a frame number", detail::Quote(cells[0]));
       if (rows.empty()) first_frame = frame;
+      else if (prev_frame == std::numeric_limits<std::int64_t>::max())
+        fail(i, 0, fmt::format("no frame after frame {}", prev_frame), std::to_string(frame));
       else if (frame != prev_frame + 1) fail(i, 0, fmt::format("frame {}", prev_frame + 1), std::to_string(frame));
       prev_frame = frame;
     }
@@ -124,7 +127,7 @@ MocapRecording ReadQualisysTsv(const std::filesystem::path& path) {
     for (std::size_t k = 0; k < 3 * m; ++k) {
       const std::string& c = cells[col0 + k];
       if (c.empty()) continue;
-      if (!ParseDouble(c, &v[k])) fail(i, col0 + k, "a number or an empty cell", "'" + c + "'");
+      if (!ParseDouble(c, &v[k])) fail(i, col0 + k, "a number or an empty cell", detail::Quote(c));
       if (!std::isfinite(v[k])) v[k] = std::numeric_limits<double>::quiet_NaN();
     }
     rows.push_back(std::move(v));
@@ -135,7 +138,7 @@ MocapRecording ReadQualisysTsv(const std::filesystem::path& path) {
     auto s = value("NO_OF_FRAMES");
     auto [ptr, ec] = std::from_chars(s.data(), s.data() + s.size(), declared);
     if (ec != std::errc() || ptr != s.data() + s.size())
-      throw InputError::At(file, "header NO_OF_FRAMES", "an integer", "'" + s + "'");
+      throw InputError::At(file, "header NO_OF_FRAMES", "an integer", detail::Quote(s));
   }
   rec = MakeEmptyRecording(static_cast<int>(rows.size()), names, rate);
   if (declared >= 0 && declared != static_cast<std::int64_t>(rows.size()))

@@ -11,6 +11,7 @@
 #include "handpose/core/atomic_file.hpp"
 #include "handpose/core/error.hpp"
 #include "handpose/io/touch_log.hpp"
+#include "input_limits.hpp"
 
 namespace handpose::io {
 namespace {
@@ -136,13 +137,13 @@ TouchLog ReadTouchCsv(const std::filesystem::path& path, const DeviceGeometry& d
       if (eq != std::string_view::npos && Trim(body.substr(0, eq)) == "units") {
         if (have_header)
           throw InputError::At(file, record, "the \"# units\" line before the header",
-                               std::string(line));
+                               detail::Quote(line));
         const std::string value(Trim(body.substr(eq + 1)));
         try {
           file_units = ParseTouchUnits(value);
         } catch (const ConfigError&) {
           throw InputError::At(file, record, "units px, in or normalized",
-                               fmt::format("\"{}\"", value));
+                               detail::Quote(value));
         }
         units_line = line_no;
       }
@@ -154,7 +155,7 @@ TouchLog ReadTouchCsv(const std::filesystem::path& path, const DeviceGeometry& d
         if (c != ' ' && c != '\t') compact += c;
       if (compact != kHeader)
         throw InputError::At(file, record + " (header)", fmt::format("columns {}", kHeader),
-                             fmt::format("\"{}\"", line));
+                             detail::Quote(line));
       have_header = true;
       if (file_units && options.units && *file_units != *options.units)
         throw InputError::At(file, fmt::format("line {}", units_line),
@@ -182,21 +183,21 @@ TouchLog ReadTouchCsv(const std::filesystem::path& path, const DeviceGeometry& d
     }
     if (f.size() != 5)
       throw InputError::At(file, record, "5 fields time_s,contact_id,x,y,phase",
-                           fmt::format("{} fields: \"{}\"", f.size(), line));
+                           fmt::format("{} fields: {}", f.size(), detail::Quote(line)));
     double t = 0.0, x = 0.0, y = 0.0;
     int id = 0;
     if (!ParseDouble(f[0], &t) || !std::isfinite(t))
       throw InputError::At(file, record + " time_s", "a finite number",
-                           fmt::format("\"{}\"", Trim(f[0])));
+                           detail::Quote(Trim(f[0])));
     if (!ParseInt(f[1], &id))
       throw InputError::At(file, record + " contact_id", "an integer",
-                           fmt::format("\"{}\"", Trim(f[1])));
+                           detail::Quote(Trim(f[1])));
     if (!ParseDouble(f[2], &x) || !std::isfinite(x))
       throw InputError::At(file, record + " x", "a finite number",
-                           fmt::format("\"{}\"", Trim(f[2])));
+                           detail::Quote(Trim(f[2])));
     if (!ParseDouble(f[3], &y) || !std::isfinite(y))
       throw InputError::At(file, record + " y", "a finite number",
-                           fmt::format("\"{}\"", Trim(f[3])));
+                           detail::Quote(Trim(f[3])));
     const std::string_view phase_text = Trim(f[4]);
     TouchPhase phase;
     if (phase_text == "begin") {
@@ -207,7 +208,7 @@ TouchLog ReadTouchCsv(const std::filesystem::path& path, const DeviceGeometry& d
       phase = TouchPhase::kEnd;
     } else {
       throw InputError::At(file, record + " phase", "begin, move or end",
-                           fmt::format("\"{}\"", phase_text));
+                           detail::Quote(phase_text));
     }
     if (t < last_time)
       throw InputError::At(file, record + " time_s",
@@ -235,6 +236,14 @@ TouchLog ReadTouchCsv(const std::filesystem::path& path, const DeviceGeometry& d
     TouchEvent e{t, id, p.x_in, p.y_in, phase};
 
     auto it = active.find(id);
+    // Frames hold every active contact, so their number is bounded to keep the
+    // frame list proportional to the file.
+    if (it == active.end() && phase != TouchPhase::kEnd &&
+        active.size() >= static_cast<std::size_t>(detail::kMaxConcurrentContacts))
+      throw InputError::At(file, record,
+                           fmt::format("at most {} contacts active at once (docs/touch-formats.md)",
+                                       detail::kMaxConcurrentContacts),
+                           fmt::format("contact {} beginning while {} are active", id, active.size()));
     if (phase == TouchPhase::kBegin) {
       if (it != active.end()) {
         repair("csv.reused_id_closed", record,

@@ -20,6 +20,7 @@
 
 #include "handpose/core/atomic_file.hpp"
 #include "handpose/core/error.hpp"
+#include "input_limits.hpp"
 
 namespace handpose::io {
 namespace {
@@ -260,6 +261,13 @@ class Assembler {
                              fmt::format("\",{}\"", types));
       pending_alive_.clear();
       for (std::size_t i = 1; i < types.size(); ++i) pending_alive_.insert(ArgInt32(argv[i]));
+      // Every frame stores its alive contacts, so an unbounded set would make
+      // memory grow with frames x contacts instead of with the file.
+      if (pending_alive_.size() > static_cast<std::size_t>(detail::kMaxConcurrentContacts))
+        throw InputError::At(file_, record,
+                             fmt::format("at most {} contacts alive at once (docs/touch-formats.md)",
+                                         detail::kMaxConcurrentContacts),
+                             fmt::format("{} session ids in one alive message", pending_alive_.size()));
       have_alive_ = true;
     } else if (command == "set") {
       if (types != "sifffff")
@@ -277,7 +285,7 @@ class Assembler {
                              fmt::format("\",{}\"", types));
       CloseFrame(ArgInt32(argv[1]), FrameTime(m, record, wrapped), record);
     } else {
-      Repair("tuio.unknown_command", record, fmt::format("unknown 2Dcur command \"{}\"", command));
+      Repair("tuio.unknown_command", record, fmt::format("unknown 2Dcur command {}", detail::Quote(command)));
     }
   }
 
@@ -329,7 +337,7 @@ class Assembler {
   void CloseFrame(int fseq, double time_s, const std::string& record) {
     if (fseq == -1) {
       ++stats_.redundant_frames;
-    } else if (have_fseq_ && fseq <= last_fseq_ && last_fseq_ - fseq < 100) {
+    } else if (have_fseq_ && fseq <= last_fseq_ && std::int64_t{last_fseq_} - fseq < 100) {  // no int overflow
       Repair("tuio.late_frame_dropped", record,
              fmt::format("fseq {} after fseq {} (late or repeated frame)", fseq, last_fseq_));
       have_alive_ = false;
@@ -721,7 +729,9 @@ void WriteTuioLog(const std::filesystem::path& path, const TouchLog& log,
       add(set);
     }
     lo_message seq = NewCommand(path, "fseq");
-    Check(lo_message_add_int32(seq, fseq++) == 0, path, "add an int32");
+    Check(lo_message_add_int32(seq, fseq) == 0, path, "add an int32");
+    // TUIO's frame counter is a wrapping int32 (no signed overflow).
+    fseq = static_cast<std::int32_t>(static_cast<std::uint32_t>(fseq) + 1u);
     add(seq);
 
     lo_bundle to_write = tuio.get();

@@ -15,6 +15,7 @@
 #include "handpose/core/atomic_file.hpp"
 #include "handpose/core/error.hpp"
 #include "handpose/core/units.hpp"
+#include "input_limits.hpp"
 
 namespace handpose::io {
 namespace {
@@ -157,15 +158,15 @@ MocapRecording ReadViconCsv(const std::filesystem::path& path) {
     seen_block = true;
     Block b;
     b.kind = head;
-    if (!looks_like_block) fail(i + 1, 0, "the block's rate (a number) below '" + lines[i][0] + "'",
-                                i + 1 < lines.size() && !lines[i + 1].empty() ? "'" + lines[i + 1][0] + "'" : "nothing");
-    if (!(rate > 0) || !std::isfinite(rate)) fail(i + 1, 0, "a positive rate", lines[i + 1][0]);
+    if (!looks_like_block) fail(i + 1, 0, "the block's rate (a number) below " + detail::Quote(lines[i][0]),
+                                i + 1 < lines.size() && !lines[i + 1].empty() ? detail::Quote(lines[i + 1][0]) : "nothing");
+    if (!(rate > 0) || !std::isfinite(rate)) fail(i + 1, 0, "a positive rate", detail::Quote(lines[i + 1][0]));
     b.rate_hz = rate;
     if (i + 3 >= lines.size()) fail(lines.size() - 1, kNoCol, "names and axis rows after the rate", "end of file");
     const auto& names = lines[i + 2];
     const auto& axis = lines[i + 3];
     const std::string a0 = Lower(axis.empty() ? "" : axis[0]);
-    if (a0 != "frame" && a0 != "field #") fail(i + 3, 0, "'Frame' or 'Field #'", axis.empty() ? "" : axis[0]);
+    if (a0 != "frame" && a0 != "field #") fail(i + 3, 0, "'Frame' or 'Field #'", axis.empty() ? "nothing" : detail::Quote(axis[0]));
     const std::size_t cstart = axis.size() > 1 && Lower(axis[1]) == "sub frame" ? 2 : 1;
     std::size_t row = i + 4;
     std::vector<std::string> units;
@@ -188,13 +189,19 @@ MocapRecording ReadViconCsv(const std::filesystem::path& path) {
     for (; row < lines.size() && !Blank(lines[row]); ++row) {
       const auto& cells = lines[row];
       std::int64_t frame = 0;
-      if (!ParseInt(cells[0], &frame)) fail(row, 0, "a frame number", "'" + cells[0] + "'");
-      if (!b.frames.empty() && frame != b.frames.back() + 1)
-        fail(row, 0, fmt::format("frame {}", b.frames.back() + 1), std::to_string(frame));
+      if (!ParseInt(cells[0], &frame)) fail(row, 0, "a frame number", detail::Quote(cells[0]));
+      // Compared as "frame - 1 == previous" would overflow at INT64_MIN, "previous + 1" at INT64_MAX.
+      if (!b.frames.empty() && (b.frames.back() == std::numeric_limits<std::int64_t>::max() ||
+                                frame != b.frames.back() + 1))
+        fail(row, 0,
+             b.frames.back() == std::numeric_limits<std::int64_t>::max()
+                 ? fmt::format("no frame after frame {}", b.frames.back())
+                 : fmt::format("frame {}", b.frames.back() + 1),
+             std::to_string(frame));
       if (cstart == 2) {
         std::int64_t sub = 0;
         if (cells.size() < 2 || !ParseInt(cells[1], &sub))
-          fail(row, 1, "a sub-frame number", cells.size() < 2 ? "nothing" : "'" + cells[1] + "'");
+          fail(row, 1, "a sub-frame number", cells.size() < 2 ? "nothing" : detail::Quote(cells[1]));
         if (sub != 0) fail(row, 1, "sub frame 0 (one row per frame)", std::to_string(sub));
       }
       std::vector<double> values;
@@ -204,7 +211,7 @@ MocapRecording ReadViconCsv(const std::filesystem::path& path) {
           double v = kNaN;
           if (col.index < cells.size() && !cells[col.index].empty()) {
             if (!ParseDouble(cells[col.index], &v))
-              fail(row, col.index, "a number or an empty cell", "'" + cells[col.index] + "'");
+              fail(row, col.index, "a number or an empty cell", detail::Quote(cells[col.index]));
             if (!std::isfinite(v)) {
               repairs.Add("csv.nonfinite_cell_missing");
               v = kNaN;
@@ -240,7 +247,24 @@ MocapRecording ReadViconCsv(const std::filesystem::path& path) {
   }
   if (traj && model && (traj->frames.front() != model->frames.front() || traj->frames.back() != model->frames.back()))
     repairs.Add("csv.block_frame_ranges_differ");
-  const int nf = static_cast<int>(last - first + 1);
+  // Every frame of the recording is one allocated column, so the span must be
+  // described by rows of the file: blocks with a gap between their frame
+  // ranges (or a span beyond the int frame index) are refused, not allocated.
+  std::int64_t rows_total = 0;
+  for (const Block* b : {traj, model})
+    if (b) rows_total += static_cast<std::int64_t>(b->frames.size());
+  // Unsigned arithmetic: frame numbers anywhere in int64 must not overflow the subtraction.
+  const std::uint64_t span = static_cast<std::uint64_t>(last) - static_cast<std::uint64_t>(first) + 1;
+  if (span == 0 || span > static_cast<std::uint64_t>(rows_total) || span > static_cast<std::uint64_t>(detail::kMaxMocapFrames)) {
+    auto range = [](const Block* b) {
+      return b ? fmt::format("{}..{}", b->frames.front(), b->frames.back()) : std::string("none");
+    };
+    throw InputError::At(file, "Trajectories and Model Outputs frames",
+                         fmt::format("blocks whose frame ranges overlap or touch, spanning at most {} frames",
+                                     detail::kMaxMocapFrames),
+                         fmt::format("Trajectories frames {}, Model Outputs frames {}", range(traj), range(model)));
+  }
+  const int nf = static_cast<int>(span);
 
   std::vector<std::string> all_names;
   for (const Block* b : {traj, model})
@@ -264,14 +288,14 @@ MocapRecording ReadViconCsv(const std::filesystem::path& path) {
       const auto& g = traj->groups[m];
       if (g.columns.size() != 3 || Lower(g.columns[0].component) != "x" || Lower(g.columns[1].component) != "y" ||
           Lower(g.columns[2].component) != "z")
-        fail(g.line, g.column, "trajectory '" + g.name + "' with columns X, Y, Z",
-             fmt::format("{} columns starting '{}'", g.columns.size(), g.columns[0].component));
+        fail(g.line, g.column, "trajectory " + detail::Quote(g.name) + " with columns X, Y, Z",
+             fmt::format("{} columns starting {}", g.columns.size(), detail::Quote(g.columns[0].component)));
       if (!traj->has_units) continue;
       const std::string u = Lower(g.columns[0].unit);
       if (u == "mm") to_mm[m] = 1.0;
       else if (u == "cm") to_mm[m] = kMmPerCm;
       else if (u == "m") to_mm[m] = 1000.0;
-      else fail(traj->units_line, g.columns[0].index, "a length unit mm, cm or m", "'" + g.columns[0].unit + "'");
+      else fail(traj->units_line, g.columns[0].index, "a length unit mm, cm or m", detail::Quote(g.columns[0].unit));
       if (source_units.empty()) source_units = g.columns[0].unit;
     }
     if (!traj->has_units) {
@@ -279,7 +303,7 @@ MocapRecording ReadViconCsv(const std::filesystem::path& path) {
       source_units = "mm";
     }
     rec.metadata.source_point_units = source_units;
-    std::int64_t empty = 0, partial = 0;
+    std::int64_t empty = 0, partial = 0, overflow = 0;
     for (std::size_t r = 0; r < traj->frames.size(); ++r) {
       const int f = static_cast<int>(traj->frames[r] - first);
       const auto& v = traj->rows[r];
@@ -288,8 +312,11 @@ MocapRecording ReadViconCsv(const std::filesystem::path& path) {
         const double y = v[3 * static_cast<std::size_t>(m) + 1];
         const double z = v[3 * static_cast<std::size_t>(m) + 2];
         const int finite = std::isfinite(x) + std::isfinite(y) + std::isfinite(z);
-        if (finite == 3) {
-          rec.positions_mm[static_cast<std::size_t>(f)].col(m) = Eigen::Vector3d(x, y, z) * to_mm[static_cast<std::size_t>(m)];
+        const Eigen::Vector3d p_mm = Eigen::Vector3d(x, y, z) * to_mm[static_cast<std::size_t>(m)];
+        if (finite == 3 && !p_mm.allFinite()) {
+          ++overflow;  // e.g. 1e307 m: finite in the file, infinite in mm
+        } else if (finite == 3) {
+          rec.positions_mm[static_cast<std::size_t>(f)].col(m) = p_mm;
           rec.visible(f, m) = true;
         } else if (finite == 0) {
           ++empty;
@@ -300,6 +327,7 @@ MocapRecording ReadViconCsv(const std::filesystem::path& path) {
     }
     rec.repairs.Add("csv.empty_sample_missing", empty);
     rec.repairs.Add("csv.partial_sample_missing", partial);
+    rec.repairs.Add("csv.overflow_sample_missing", overflow);
   }
   if (model) {
     std::size_t offset = 0;

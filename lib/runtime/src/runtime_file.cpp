@@ -3,6 +3,7 @@
 #include <array>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 
@@ -374,6 +375,9 @@ RuntimeFile Parse(const unsigned char* data, std::size_t size, const std::string
 }
 
 RuntimeFile ReadRuntimeFile(const std::string& path) {
+  // A directory opens as a stream whose first read throws a libstdc++ error without the path.
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) throw RuntimeError(Status::kIo, path + ": is a directory, expected a model file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw RuntimeError(Status::kIo, path + ": cannot open for reading");
   std::vector<unsigned char> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());

@@ -62,9 +62,10 @@ class H5Writer {
   void WriteVector(const std::string& name, const std::vector<T>& v, const std::string& units = "") {
     WriteArray<T>(name, v.data(), {v.size()}, units);
   }
-  template <EigenDense Derived>  // An Eigen vector (VectorXd, RowVectorXi, expressions).
-  void WriteVector(const std::string& name, const Eigen::MatrixBase<Derived>& v,
-                   const std::string& units = "") {
+  // An Eigen vector (VectorXd, RowVectorXi, expressions). Taken as `const Derived&`, not
+  // `const MatrixBase<Derived>&`: clang instantiates MatrixBase<int> for WriteVector<int>.
+  template <EigenDense Derived>
+  void WriteVector(const std::string& name, const Derived& v, const std::string& units = "") {
     static_assert(Derived::IsVectorAtCompileTime, "WriteVector needs an Eigen vector");
     const Eigen::Matrix<typename Derived::Scalar, Eigen::Dynamic, 1> values = v;
     WriteArray<typename Derived::Scalar>(name, values.data(), {static_cast<hsize_t>(values.size())},
