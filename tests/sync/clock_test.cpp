@@ -128,6 +128,9 @@ TEST(SearchOffset, RefusesNoOverlapAndAmbiguity) {
     FAIL() << "no error";
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("ambiguous"), std::string::npos) << e.what();
+    // The refusal says what would decide it.
+    EXPECT_NE(std::string(e.what()).find("a longer overlap"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("max_offset_s"), std::string::npos) << e.what();
   }
 }
 

@@ -122,14 +122,42 @@ Score ScoreAgainstTruth(const SyncResult& r, const std::filesystem::path& truth_
   return s;
 }
 
+// Seed 62's test session: few long holds, so a plane tilted through the contacts
+// of some fingers and the hovering tips of others held more tips in the contact band
+// than the screen; the fit chose it and the offset search refused the session as
+// ambiguous (mismatch 0.68 at the true offset). The estimated plane must be the
+// screen (angle to the truth's normal) and the clock right.
+TEST(SyncAgainstSynthTruth, Seed62TestSessionFindsTheScreenPlane) {
+  TempDir dir;
+  synth::EstimationOptions o;
+  o.seed = 62;
+  o.scale = 0.25;
+  o.offset_s = 4.5;
+  Provenance p;
+  p.tool = "test";
+  synth::SimulateEstimation(o, dir.path(), p);
+  const SyncResult r = SynchronizeSession(ReadSessionDescriptor(dir / "test"), SyncOptions{});
+  io::H5Reader truth(dir / "truth" / "test.h5", synth::kTruthFormat, synth::kTruthFormatVersion);
+  const Eigen::MatrixXd rot = truth.ReadMatrixD("tablet/mocap_from_tablet_rotation", 3);
+  const Eigen::Vector3d n_true = rot.col(2).normalized();
+  const Eigen::Vector3d n_est = r.tablet.mocap_from_tablet_r.col(2).normalized();
+  const double angle_deg = std::acos(std::min(1.0, std::abs(n_true.dot(n_est)))) / kRadPerDeg;
+  std::printf("seed 62 test: plane normal %.3f deg from the truth, mismatch %.4f, margin %.4f\n", angle_deg,
+              r.clock.mismatch_min, r.clock.global.margin);
+  EXPECT_LT(angle_deg, 1.0);
+  EXPECT_LT(r.clock.mismatch_min, 0.2);
+  const Score s = ScoreAgainstTruth(r, dir / "truth" / "test.h5");
+  EXPECT_LE(std::abs(s.ref_err_ms), 3.0 * s.ref_se_ms);
+}
+
 TEST(SyncAgainstSynthTruth, MainJobScaleOverSeedsAndOffsets) {
   struct Case {
     std::uint64_t seed;
     double offset_s;
   };
-  // Seed 62 (--offset 4.5) is left out: its test session is refused by the offset search
-  // (mismatch 0.68 at the truth, an ambiguous minimum; an open defect, docs/sync.md).
-  const Case cases[] = {{61, -7.25}, {65, 4.5}, {63, -12.5}, {64, 16.0}};
+  // Seed 62 (--offset 4.5) was refused until the tablet plane fit was fixed (its test
+  // session: a plane tilted 10 degrees, mismatch 0.68 at the truth; docs/sync.md).
+  const Case cases[] = {{61, -7.25}, {65, 4.5}, {63, -12.5}, {64, 16.0}, {62, 4.5}};
   double sum_abs_ref = 0;
   int n = 0, supported = 0;
   for (const Case& c : cases) {

@@ -238,8 +238,17 @@ OffsetEstimate SearchOffset(const CountSignal& mocap, const CountSignal& touch, 
     throw InputError::At(context, "clock offset search",
                          fmt::format("an unambiguous minimum (margin to the second-best basin >= {:.3f})", o.min_margin),
                          fmt::format("mismatch {:.4f} at {:+.3f} s and {:.4f} at {:+.3f} s (margin {:.4f}): the offset "
-                                     "is ambiguous",
-                                     best_f, e.offset_s, second, e.second_offset_s, e.margin));
+                                     "is ambiguous. To decide: a longer overlap of the two logs (now {:.1f} s at the "
+                                     "minimum), or a search window that holds only the right candidate ([sync] "
+                                     "max_offset_s in the session descriptor, now {:.1f} s around {:+.3f} s){}",
+                                     best_f, e.offset_s, second, e.second_offset_s, e.margin, e.overlap_s,
+                                     o.max_offset_s, o.center_s,
+                                     best_f > 0.3 ? fmt::format("; a mismatch of {:.2f} even at the best offset means "
+                                                                "the two contact signals disagree: check the tablet "
+                                                                "pose (give [tablet] in the descriptor) and the "
+                                                                "contact height",
+                                                                best_f)
+                                                  : std::string()));
   return e;
 }
 

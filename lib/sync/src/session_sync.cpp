@@ -267,6 +267,10 @@ SyncResult SynchronizeSession(const SessionDescriptor& d, const SyncOptions& o) 
   } else {
     r.plane = FitContactPlane(all_tips, o.plane_inlier_mm, o.seed, mocap_file);
     r.tablet = TabletFromPlane(r.plane, Eigen::Matrix2d::Identity(), Eigen::Vector2d::Zero());
+    LogDebug("{}: tablet plane through ({:.2f}, {:.2f}, {:.2f}) cm, normal into the tablet ({:.4f}, {:.4f}, {:.4f}), "
+             "{} of {} fingertip positions within {} mm (RMS {:.2f} mm)",
+             d.name, r.plane.point_cm.x(), r.plane.point_cm.y(), r.plane.point_cm.z(), r.plane.into.x(),
+             r.plane.into.y(), r.plane.into.z(), r.plane.inliers, all_tips.size(), o.plane_inlier_mm, r.plane.rms_mm);
     r.tablet_source = "estimated";
     estimate_inplane = true;
   }

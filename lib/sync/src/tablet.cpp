@@ -58,7 +58,14 @@ PlaneFit FitContactPlane(const std::vector<Eigen::Vector3d>& points, double inli
   if (n < 3)
     throw InputError::At(context, "tablet plane fit", "at least 3 fingertip positions",
                          fmt::format("{}", n));
-  const double tol = inlier_mm / 10.0, far = 4.0 * tol;
+  // A fingertip beyond the contact band cannot be touching the plane: with the
+  // fitted tips' ~1 mm noise hardly any contact lands there, while a plane
+  // tilted through the contacts of some fingers and the hovering tips of others
+  // puts many tips there. Seed 62's test session: 14 of 22290 tips more than
+  // 3 mm beyond the true plane, 1219 beyond one tilted by 10 degrees that holds
+  // more tips in its band; counting only tips 12 mm beyond (as before) chose the
+  // tilted plane for 20 of 20 RNG seeds (docs/sync.md section 2).
+  const double tol = inlier_mm / 10.0, far = tol;
   Rng rng(seed);
   // Score on a subsample; the refinement uses every point.
   std::vector<int> sample;
@@ -66,7 +73,12 @@ PlaneFit FitContactPlane(const std::vector<Eigen::Vector3d>& points, double inli
   for (int i = 0; i < m; ++i) sample.push_back(static_cast<int>(static_cast<long long>(i) * n / m));
   double best_score = -1;
   PlaneFit best;
-  for (int it = 0; it < 400; ++it) {
+  // A hypothesis needs three contact-phase tips from well-separated contacts; in
+  // sessions with few long holds (about a quarter of all tips in contact, most
+  // of them in a handful of clusters) 400 draws missed every such triple for 1
+  // of 20 RNG seeds, 2000 for none of 40 (seed 62's test session, checked with
+  // a numpy copy of this search).
+  for (int it = 0; it < 2000; ++it) {
     const Eigen::Vector3d& a = points[static_cast<std::size_t>(rng.UniformInt(0, n - 1))];
     const Eigen::Vector3d& b = points[static_cast<std::size_t>(rng.UniformInt(0, n - 1))];
     const Eigen::Vector3d& c = points[static_cast<std::size_t>(rng.UniformInt(0, n - 1))];
