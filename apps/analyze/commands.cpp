@@ -393,7 +393,10 @@ std::vector<CommandSpec> Commands() {
                    app.add_option("--gaze-outside", lead.gaze_outside, "Gaze outside the image: error|keep|clamp|invalidate")->capture_default_str();
                    app.add_flag("!--no-figures", lead.figures, "Skip the gnuplot figures");
                  },
-                 [](RunContext& ctx) { RunGazeLead(lead, ctx); }});
+                 [](RunContext& ctx) {
+                   handpose::cli::CheckOutputFolder(lead.out.empty() ? fs::path(lead.dir) / "analysis" : fs::path(lead.out));
+                   RunGazeLead(lead, ctx);
+                 }});
   out.push_back({"heatmaps", "Average gaze heat maps per grasp over normalised time steps (figs. 6.4-6.8).",
                  "Normalises every grasp instance [begin, end] into --steps time steps, splats the usable gaze samples "
                  "of each step as Gaussians (unit mass per instance and step), averages over instances and draws each "
@@ -411,7 +414,10 @@ std::vector<CommandSpec> Commands() {
                    app.add_option("--gaze-outside", heat.gaze_outside, "Gaze outside the image: error|keep|clamp|invalidate")->capture_default_str();
                    app.add_flag("!--no-frames", heat.frames, "Do not average the video frames (grey background)");
                  },
-                 [](RunContext& ctx) { RunHeatmaps(heat, ctx); }});
+                 [](RunContext& ctx) {
+                   handpose::cli::CheckOutputFolder(heat.out);
+                   RunHeatmaps(heat, ctx);
+                 }});
   out.push_back({"prepare", "Preprocess grasp recordings into a handpose.grasp_samples file (thesis §6.5).",
                  "Per video frame: the label (grasp id inside [begin, end], 0 = idle), gaze resampled to the frame "
                  "(confidence below --min-confidence dropped) relative to the target box's upper-left corner (px), the "
@@ -436,7 +442,10 @@ std::vector<CommandSpec> Commands() {
                    app.add_option("--detector-class", prep.detector_class, "Class id of the target object")->capture_default_str();
                    app.add_flag("--no-images", prep.no_images, "Gaze and labels only");
                  },
-                 [](RunContext& ctx) { RunPrepare(prep, ctx); }});
+                 [](RunContext& ctx) {
+                   handpose::cli::CheckOutputFile(prep.out);
+                   RunPrepare(prep, ctx);
+                 }});
   out.push_back({"prepare-vr", "VR samples from a Leap recording and a 3-D gaze CSV (thesis §7.2).",
                  "Rows on a uniform --fps grid from the first Leap frame with the 24-D hand vector (wrist, palm, palm + "
                  "normal, fingertips; mm) and the nearest usable 3-D gaze point; rows missing either are left out.",
@@ -456,7 +465,10 @@ std::vector<CommandSpec> Commands() {
                    app.add_option("--min-confidence", vr.min_confidence, "Gaze confidence threshold")->capture_default_str();
                    app.add_option("--normal-offset", vr.normal_offset_mm, "Palm normal offset (mm)")->capture_default_str();
                  },
-                 [](RunContext& ctx) { RunPrepareVr(vr, ctx); }});
+                 [](RunContext& ctx) {
+                   handpose::cli::CheckOutputFile(vr.out);
+                   RunPrepareVr(vr, ctx);
+                 }});
   out.push_back({"train-segmenter", "Train the per-pixel hand segmenter from labelled masks.",
                  "Takes --frames evenly spaced frames of every recording under DIR whose descriptor names hand_masks "
                  "(the simulator's truth masks or a user's), trains a random forest on Lab/HSV and local-mean colour "
@@ -471,7 +483,10 @@ std::vector<CommandSpec> Commands() {
                    app.add_option("--depth", seg.depth, "Tree depth")->capture_default_str();
                    app.add_option("--work-width", seg.work_width, "Classification width (px)")->capture_default_str();
                  },
-                 [](RunContext& ctx) { RunTrainSegmenter(seg, ctx); }});
+                 [](RunContext& ctx) {
+                   handpose::cli::CheckOutputFile(seg.out);
+                   RunTrainSegmenter(seg, ctx);
+                 }});
   return out;
 }
 

@@ -690,7 +690,7 @@ cli::CommandSpec EstimationCommand() {
             app.add_option("--nn-method", config.nn_method, "Pose-database search: kdtree | brute_force")->capture_default_str()->check(
                 CLI::IsMember({"kdtree", "brute_force"}));
           },
-          [](cli::RunContext& ctx) { Run(config, ctx); }};
+          [](cli::RunContext& ctx) { cli::CheckOutputFolder(config.report); Run(config, ctx); }};
 }
 
 }  // namespace handpose::crossval

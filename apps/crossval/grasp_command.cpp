@@ -501,7 +501,7 @@ cli::CommandSpec GraspCommand() {
     app.add_flag("--no-figures", cfg.no_figures, "Tables and results.json only (no gnuplot needed)");
     app.add_option("--centroid-window", cfg.centroid_window, "Window (frames) of the centroid baseline's gaze mean")->capture_default_str();
   };
-  spec.run = [](cli::RunContext& ctx) { Run(cfg, ctx); };
+  spec.run = [](cli::RunContext& ctx) { cli::CheckOutputFolder(cfg.report); Run(cfg, ctx); };
   return spec;
 }
 

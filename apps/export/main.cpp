@@ -172,6 +172,9 @@ int main(int argc, char** argv) {
                        "handpose.session: report labelling accuracy of the full vs the exported database")
             ->check(handpose::cli::ExistingPath());
       },
-      [](handpose::cli::RunContext& ctx) { Run(config, ctx); }};
+      [](handpose::cli::RunContext& ctx) {
+        handpose::cli::CheckOutputFile(config.out);
+        Run(config, ctx);
+      }};
   return handpose::cli::AppMain(argc, argv, spec);
 }

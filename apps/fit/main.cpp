@@ -96,6 +96,9 @@ int main(int argc, char** argv) {
         app.add_option("--hand-model", config.hand_model, "Hand model TOML (wrapping DOFs); default: root_rz/root_rx wrap")
             ->check(handpose::cli::ExistingPath());
       },
-      [](handpose::cli::RunContext& ctx) { Run(config, ctx); }};
+      [](handpose::cli::RunContext& ctx) {
+        handpose::cli::CheckOutputFile(config.out);
+        Run(config, ctx);
+      }};
   return handpose::cli::AppMain(argc, argv, spec);
 }

@@ -166,7 +166,10 @@ cli::CommandSpec SyncCommand() {
     app.add_flag("--fixed-threshold", options->fixed_threshold,
                  "Search the offset with contact_height_mm only (no contact-time matching)");
   };
-  spec.run = [options](cli::RunContext& ctx) { Run(*options, ctx); };
+  spec.run = [options](cli::RunContext& ctx) {
+    cli::CheckOutputFile(options->out);
+    Run(*options, ctx);
+  };
   return spec;
 }
 

@@ -92,7 +92,10 @@ cli::CommandSpec EstimationCommand() {
     app.add_option("--hand-model", options->hand_model,
                    "Skeleton: a name in configs/hand/ or a TOML path (default default-48dof)");
   };
-  spec.run = [options](cli::RunContext& ctx) { Run(*options, ctx); };
+  spec.run = [options](cli::RunContext& ctx) {
+    cli::CheckOutputFolder(options->out);
+    Run(*options, ctx);
+  };
   return spec;
 }
 

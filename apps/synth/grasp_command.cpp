@@ -79,7 +79,10 @@ cli::CommandSpec GraspCommand() {
     app.add_option("--height", options->height, "Video height in px")->check(CLI::Range(16, 4096));
     app.add_flag("--no-video", options->no_video, "Skip rendering the video (everything else is written)");
   };
-  spec.run = [options](cli::RunContext& ctx) { Run(*options, ctx); };
+  spec.run = [options](cli::RunContext& ctx) {
+    cli::CheckOutputFolder(options->out);
+    Run(*options, ctx);
+  };
   return spec;
 }
 

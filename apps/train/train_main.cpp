@@ -154,6 +154,9 @@ int main(int argc, char** argv) {
       "config.toml, model.json and log.csv to --out after every epoch. Ctrl-C saves; --resume continues exactly.",
       "handpose-train --data samples.h5 --network gaze --config configs/train/gaze.toml --val-subjects s5 --out model/",
       [](CLI::App& app) { AddOptions(app, &opts); },
-      [](handpose::cli::RunContext& ctx) { Run(opts, ctx); }};
+      [](handpose::cli::RunContext& ctx) {
+        handpose::cli::CheckOutputFolder(opts.out);
+        Run(opts, ctx);
+      }};
   return handpose::cli::AppMain(argc, argv, spec);
 }

@@ -54,6 +54,15 @@ TEST(SyncCli, SynchronizesASessionAndReportsTheOffset) {
   for (const auto& in : p.inputs) EXPECT_EQ(in.sha256.size(), 64u);
 }
 
+TEST(SyncCli, AnUnusableOutIsRefusedBeforeReadingTheSession) {
+  // Checked first: the session does not even exist, and the --out error wins.
+  TempDir dir;
+  const auto r = RunApp("handpose-sync", {(dir / "nothing").string(), "--out", dir.path().string()});
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_NE(r.err.find("--out " + dir.path().string() + ": is a directory"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("descriptor"), std::string::npos) << r.err;
+}
+
 TEST(SyncCli, MissingFilesAndNonOverlapFail) {
   TempDir dir;
   auto r = RunApp("handpose-sync", {(dir / "nothing").string(), "--out", (dir / "x.h5").string()});

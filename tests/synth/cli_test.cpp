@@ -45,6 +45,16 @@ TEST(SynthCli, BadScaleIsAUsageError) {
   EXPECT_EQ(r.exit_code, 2) << r.err;
 }
 
+TEST(SynthCli, OutThatIsAFileIsRefusedBeforeSimulating) {
+  testing::TempDir dir;
+  testing::WriteText(dir / "a_file", "not a folder\n");
+  // A scale that would take minutes: the refusal comes first.
+  const auto r = RunApp("handpose-synth", {"estimation", "--out", (dir / "a_file").string(), "--scale", "1"});
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_NE(r.err.find("exists and is not a directory"), std::string::npos) << r.err;
+  EXPECT_EQ(testing::ReadText(dir / "a_file"), "not a folder\n");
+}
+
 TEST(SynthCli, UnwritableOutIsARuntimeError) {
   testing::TempDir dir;
   testing::WriteText(dir / "a_file", "not a folder\n");

@@ -1,6 +1,11 @@
 #include "handpose/cli/app.hpp"
 
+#include <unistd.h>
+
+#include <cerrno>
 #include <csignal>
+#include <cstdlib>
+#include <cstring>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -34,6 +39,54 @@ CLI::Validator ExistingPath() {
         return {};
       },
       "PATH");
+}
+
+namespace {
+
+// The nearest existing ancestor of `path` (itself included), "." for a relative
+// path whose first component does not exist.
+std::filesystem::path NearestExisting(const std::filesystem::path& path) {
+  std::error_code ec;
+  std::filesystem::path p = path;
+  while (!p.empty() && !std::filesystem::exists(p, ec)) p = p.parent_path();
+  return p.empty() ? std::filesystem::path(".") : p;
+}
+
+// Creating (and removing) a file is the only test that also holds for root,
+// read-only mounts and ACLs; access(2) answers for none of them reliably.
+void ProbeWritableFolder(const std::filesystem::path& folder, const std::string& option,
+                         const std::filesystem::path& path) {
+  std::error_code ec;
+  if (!std::filesystem::is_directory(folder, ec))
+    throw IoError(fmt::format("{} {}: {} is not a directory, so the output cannot be created there", option,
+                              path.string(), folder.string()));
+  std::string probe = (folder / ".handpose-write-test-XXXXXX").string();
+  const int fd = ::mkstemp(probe.data());
+  if (fd < 0)
+    throw IoError(fmt::format("{} {}: cannot create files in {}: {}", option, path.string(), folder.string(),
+                              std::strerror(errno)));
+  ::close(fd);
+  std::filesystem::remove(probe, ec);
+}
+
+}  // namespace
+
+void CheckOutputFile(const std::filesystem::path& path, const std::string& option) {
+  std::error_code ec;
+  if (path.empty()) throw UsageError(fmt::format("{}: an empty path", option));
+  if (std::filesystem::is_directory(path, ec))
+    throw UsageError(fmt::format("{} {}: is a directory, expected an output file", option, path.string()));
+  const std::filesystem::path parent = path.has_parent_path() ? path.parent_path() : std::filesystem::path(".");
+  ProbeWritableFolder(NearestExisting(parent), option, path);
+}
+
+void CheckOutputFolder(const std::filesystem::path& path, const std::string& option) {
+  std::error_code ec;
+  if (path.empty()) throw UsageError(fmt::format("{}: an empty path", option));
+  if (std::filesystem::exists(path, ec) && !std::filesystem::is_directory(path, ec))
+    throw UsageError(fmt::format("{} {}: exists and is not a directory, expected an output folder", option,
+                                 path.string()));
+  ProbeWritableFolder(NearestExisting(path), option, path);
 }
 
 namespace {

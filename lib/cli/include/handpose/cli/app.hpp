@@ -7,6 +7,7 @@
 #pragma once
 
 #include <cstdint>
+#include <filesystem>
 #include <functional>
 #include <string>
 #include <vector>
@@ -64,5 +65,15 @@ int AppMain(int argc, char** argv, const std::string& tool, const std::string& d
 
 // Helpers for options: an existing file / an output path whose folder can be created.
 CLI::Validator ExistingPath();
+
+// Checks an output path before any work starts, so a long run does not end in
+// "cannot write": an output FILE must not be a directory and the folder it goes
+// into (or its nearest existing ancestor, when the folders are still to be
+// created) must be a directory this process can create files in; an output
+// FOLDER must be a directory if it exists, with the same test. Throws
+// UsageError (exit 2) for a path of the wrong kind, IoError (exit 1) where
+// nothing can be created, naming `option`, the path and the reason.
+void CheckOutputFile(const std::filesystem::path& path, const std::string& option = "--out");
+void CheckOutputFolder(const std::filesystem::path& path, const std::string& option = "--out");
 
 }  // namespace handpose::cli
