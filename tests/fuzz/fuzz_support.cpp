@@ -21,6 +21,11 @@ std::map<std::string, Entry>& Registry() {
 // echoing file content does not.
 constexpr std::size_t kMaxMessageChars = 1000;
 
+std::filesystem::path ScratchDir() {
+  const char* tmp = std::getenv("TMPDIR");
+  return std::filesystem::path(tmp && *tmp ? tmp : "/tmp") / ("handpose-fuzz-" + std::to_string(::getpid()));
+}
+
 }  // namespace
 
 bool Register(const char* name, Entry entry) {
@@ -39,11 +44,15 @@ std::string Names() {
   return out;
 }
 
+
+void RemoveScratch() {
+  std::error_code ec;
+  std::filesystem::remove_all(ScratchDir(), ec);
+}
+
 std::filesystem::path WriteInput(const std::uint8_t* data, std::size_t size, const std::string& leaf) {
   static const std::filesystem::path dir = [] {
-    const char* tmp = std::getenv("TMPDIR");
-    std::filesystem::path d = std::filesystem::path(tmp && *tmp ? tmp : "/tmp") /
-                              ("handpose-fuzz-" + std::to_string(::getpid()));
+    std::filesystem::path d = ScratchDir();
     std::filesystem::create_directories(d);
     return d;
   }();

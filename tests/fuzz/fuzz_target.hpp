@@ -28,6 +28,8 @@ std::string Names();
 // Writes the input to this process's scratch file named `leaf` (the extension
 // picks the reader in format-dispatching functions) and returns its path.
 std::filesystem::path WriteInput(const std::uint8_t* data, std::size_t size, const std::string& leaf);
+// Removes the scratch folder (the replay driver's last step).
+void RemoveScratch();
 
 // Runs `read`; returns normally for success and for a handpose::Error with a
 // bounded message, aborts (a finding) for anything else.

@@ -41,6 +41,7 @@ int main(int argc, char** argv) {
     std::fflush(stdout);
     entry(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size());
   }
+  handpose::fuzz::RemoveScratch();
   std::printf("%s: %zu inputs replayed\n", argv[1], files.size());
   return 0;
 }
