@@ -37,6 +37,7 @@ void Summarise(const json& r, const std::vector<std::string>& methods, json* sum
 void Run(EstimationCli& cli, cli::RunContext& ctx) {
   experiment::EstimationOptions o = cli.options;
   TakeContext(ctx, &o);
+  cli::CheckOutputFolder(o.report, "--report");
   if (!cli.submit.submit.empty()) {
     if (!cli.fold.empty()) throw UsageError("--submit runs every fold as an array task: drop --fold");
     Submit(cli.submit, experiment::PlanEstimation(o), ctx);

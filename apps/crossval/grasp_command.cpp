@@ -17,6 +17,7 @@ struct GraspCli {
 void Run(GraspCli& cli, cli::RunContext& ctx) {
   experiment::GraspOptions o = cli.options;
   TakeContext(ctx, &o);
+  cli::CheckOutputFolder(o.report, "--report");
   o.figures = !cli.no_figures;
   o.show_progress = !ctx.common().quiet;
   if (!cli.submit.submit.empty()) {

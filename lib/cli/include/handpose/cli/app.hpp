@@ -7,6 +7,7 @@
 #pragma once
 
 #include <cstdint>
+#include <filesystem>
 #include <functional>
 #include <string>
 #include <vector>
@@ -68,5 +69,15 @@ CLI::Validator ExistingPath();
 // that file's folder (not the working directory), so a config works from anywhere.
 CLI::Option* PathOption(CLI::Option* option);
 bool IsPathOption(const CLI::Option& option);
+
+// Checks an output path before any work starts, so a long run does not end in
+// "cannot write": an output FILE must not be a directory and the folder it goes
+// into (or its nearest existing ancestor, when the folders are still to be
+// created) must be a directory this process can create files in; an output
+// FOLDER must be a directory if it exists, with the same test. Throws
+// UsageError (exit 2) for a path of the wrong kind, IoError (exit 1) where
+// nothing can be created, naming `option`, the path and the reason.
+void CheckOutputFile(const std::filesystem::path& path, const std::string& option = "--out");
+void CheckOutputFolder(const std::filesystem::path& path, const std::string& option = "--out");
 
 }  // namespace handpose::cli
