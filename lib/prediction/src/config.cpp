@@ -69,6 +69,8 @@ void ValidateConfig(const NetworkConfig& c) {
   need(c.sequence_length >= 1, "sequence_length", ">= 1", std::to_string(c.sequence_length));
   need(c.lstm_hidden >= 1, "lstm_hidden", ">= 1", std::to_string(c.lstm_hidden));
   need(c.lstm_layers >= 1, "lstm_layers", ">= 1", std::to_string(c.lstm_layers));
+  need(c.lstm_kernel == "fused" || c.lstm_kernel == "torch", "lstm_kernel", "fused or torch",
+       "'" + c.lstm_kernel + "'");
   need(c.backbone == "small" || c.backbone == "vgg19" || c.backbone == "torchscript", "backbone",
        "small, vgg19 or torchscript", "'" + c.backbone + "'");
   need(c.backbone_training == "scratch" || c.backbone_training == "frozen", "backbone_training",
@@ -104,6 +106,7 @@ std::string ToToml(const NetworkConfig& c) {
   out += fmt::format("network = \"{}\"\n", NetworkName(c.kind));
   out += fmt::format("sequence_length = {}\nlstm_hidden = {}\nlstm_layers = {}\n",
                      c.sequence_length, c.lstm_hidden, c.lstm_layers);
+  out += fmt::format("lstm_kernel = \"{}\"\n", c.lstm_kernel);
   out += fmt::format("backbone = \"{}\"\nbackbone_weights = \"{}\"\nbackbone_training = \"{}\"\n",
                      c.backbone, c.backbone_weights, c.backbone_training);
   out += fmt::format("pretrain_epochs = {}\nimage_size = {}\n", c.pretrain_epochs, c.image_size);
@@ -173,6 +176,7 @@ NetworkConfig ParseConfigToml(const std::string& text, const std::string& source
     if (key == "sequence_length") c.sequence_length = Get<int>(node, key, source);
     else if (key == "lstm_hidden") c.lstm_hidden = Get<int>(node, key, source);
     else if (key == "lstm_layers") c.lstm_layers = Get<int>(node, key, source);
+    else if (key == "lstm_kernel") c.lstm_kernel = Get<std::string>(node, key, source);
     else if (key == "backbone") c.backbone = Get<std::string>(node, key, source);
     else if (key == "backbone_weights") c.backbone_weights = Get<std::string>(node, key, source);
     else if (key == "backbone_training") c.backbone_training = Get<std::string>(node, key, source);

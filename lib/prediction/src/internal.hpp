@@ -7,6 +7,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "fused_lstm.hpp"
 #include "handpose/prediction/train.hpp"
 
 namespace handpose::prediction::internal {
@@ -44,11 +45,17 @@ struct GraspNetImpl : torch::nn::Module {
   torch::Tensor SequenceOutputs(const torch::Tensor& seq);
   torch::Tensor Head(const torch::Tensor& image_vec, const torch::Tensor& seq_vec);
   std::tuple<torch::Tensor, torch::Tensor> ZeroState(std::int64_t batch) const;
+  // B x T x H outputs of the LSTM (fused or torch::nn::LSTM, config.lstm_kernel) from zero states.
+  torch::Tensor LstmOutputs(const torch::Tensor& seq);
 
   NetworkConfig config;
   NetDims dims;
   SmallCnn backbone{nullptr};
-  torch::nn::LSTM lstm{nullptr};
+  // Registered as "lstm" (parameters lstm.weight_ih_l0, ...) whichever kernel runs; lstm is
+  // the one of fused_lstm / torch_lstm that is set.
+  std::shared_ptr<torch::nn::Module> lstm;
+  FusedLstm fused_lstm{nullptr};
+  torch::nn::LSTM torch_lstm{nullptr};
   torch::nn::Sequential head{nullptr};
 };
 TORCH_MODULE(GraspNet);

@@ -36,10 +36,16 @@ GraspNetImpl::GraspNetImpl(const NetworkConfig& c, const NetDims& d) : config(c)
     head_in += dims.image_features;
   }
   if (dims.sequence > 0) {
-    lstm = register_module(
-        "lstm", torch::nn::LSTM(torch::nn::LSTMOptions(dims.sequence, c.lstm_hidden)
-                                    .num_layers(c.lstm_layers)
-                                    .batch_first(true)));
+    if (c.lstm_kernel == "torch") {
+      torch_lstm = register_module(
+          "lstm", torch::nn::LSTM(torch::nn::LSTMOptions(dims.sequence, c.lstm_hidden)
+                                      .num_layers(c.lstm_layers)
+                                      .batch_first(true)));
+      lstm = torch_lstm.ptr();
+    } else {
+      fused_lstm = register_module("lstm", FusedLstm(dims.sequence, c.lstm_hidden, c.lstm_layers));
+      lstm = fused_lstm.ptr();
+    }
     head_in += c.lstm_hidden;
   }
   head = register_module("head", torch::nn::Sequential());
@@ -57,6 +63,12 @@ std::tuple<torch::Tensor, torch::Tensor> GraspNetImpl::ZeroState(std::int64_t ba
   return {z, z.clone()};
 }
 
+torch::Tensor GraspNetImpl::LstmOutputs(const torch::Tensor& seq) {
+  const auto state = ZeroState(seq.size(0));
+  if (fused_lstm) return std::get<0>(fused_lstm->forward(seq, state));
+  return std::get<0>(torch_lstm->forward(seq, state));
+}
+
 torch::Tensor GraspNetImpl::ImageVector(const torch::Tensor& image_input) {
   if (!dims.scratch_backbone) return image_input;
   // Frame and crop of every row through the shared backbone as one 2B batch (fewer, larger
@@ -72,13 +84,13 @@ torch::Tensor GraspNetImpl::SequenceVector(const torch::Tensor& seq, const torch
   // gates once per step, and every NarrowBackward zero-fills a buffer of the whole packed
   // sequence, so backward costs O(T^2) memory traffic (70 % of an epoch at L = 50, measured).
   const auto batch = seq.size(0);
-  const auto out = std::get<0>(lstm->forward(seq, ZeroState(batch)));  // B×T×H, batch_first
+  const auto out = LstmOutputs(seq);  // B×T×H, batch_first
   const auto last = (lengths - 1).view({batch, 1, 1}).expand({batch, 1, out.size(2)});
   return out.gather(1, last).squeeze(1);
 }
 
 torch::Tensor GraspNetImpl::SequenceOutputs(const torch::Tensor& seq) {
-  return std::get<0>(lstm->forward(seq, ZeroState(seq.size(0))));
+  return LstmOutputs(seq);
 }
 
 torch::Tensor GraspNetImpl::Head(const torch::Tensor& image_vec, const torch::Tensor& seq_vec) {
