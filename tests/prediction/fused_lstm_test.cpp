@@ -140,6 +140,35 @@ TEST(FusedLstm, FloatOutputsMatchTorchLstm) {
   EXPECT_LT(RelativeError(a, b), 1e-5);
 }
 
+TEST(FusedLinear, DoubleGradientsEqualCatThenLinear) {
+  const auto opt = torch::TensorOptions().dtype(torch::kFloat64);
+  for (const auto& [batch, in_a, in_b, out] :
+       {std::tuple<int, int, int, int>{32, 4096, 64, 256}, {1, 1, 0, 1}, {7, 5, 3, 2}, {3, 17, 0, 9}}) {
+    SCOPED_TRACE(fmt::format("B {} A {} B {} out {}", batch, in_a, in_b, out));
+    for (const bool frozen_a : {false, true}) {
+      torch::manual_seed(batch + in_a);
+      const auto a = torch::randn({batch, in_a}, opt), b = torch::randn({batch, in_b}, opt);
+      const auto w = torch::randn({out, in_a + in_b}, opt), bias = torch::randn({out}, opt);
+      const auto gy = torch::randn({batch, out}, opt);
+      auto run = [&](bool fused) {
+        auto ai = a.clone().requires_grad_(!frozen_a), bi = b.clone().requires_grad_();
+        auto wi = w.clone().requires_grad_(), bi_ = bias.clone().requires_grad_();
+        const auto y = fused ? internal::FusedLinear(ai, in_b > 0 ? bi : torch::Tensor(), wi, bi_)
+                             : torch::nn::functional::linear(in_b > 0 ? torch::cat({ai, bi}, 1) : ai, wi, bi_);
+        (y * gy).sum().backward();
+        return std::vector<torch::Tensor>{y, ai.grad(), in_b > 0 ? bi.grad() : torch::Tensor(), wi.grad(), bi_.grad()};
+      };
+      const auto f = run(true), r = run(false);
+      for (std::size_t k = 0; k < f.size(); ++k) {
+        ASSERT_EQ(f[k].defined(), r[k].defined()) << k;  // no gradient for a frozen block
+        if (f[k].defined()) {
+          EXPECT_LT(RelativeError(f[k], r[k]), 1e-12) << k;
+        }
+      }
+    }
+  }
+}
+
 TEST(FusedLstm, RejectsBadShapes) {
   FusedLstm fused(3, 4, 1);
   const auto z = torch::zeros({1, 2, 4});

@@ -84,7 +84,63 @@ struct FusedLstmLayer : torch::autograd::Function<FusedLstmLayer> {
   }
 };
 
+struct FusedDense : torch::autograd::Function<FusedDense> {
+  static torch::Tensor forward(AutogradContext* ctx, const torch::Tensor& a_in, const torch::Tensor& b_in,
+                               const torch::Tensor& w_in, const torch::Tensor& bias_in) {
+    const auto a = a_in.contiguous(), w = w_in.contiguous(), bias = bias_in.contiguous();
+    const auto b = b_in.defined() ? b_in.contiguous() : b_in;
+    const DenseShape s{a.size(0), a.size(1), b.defined() ? b.size(1) : 0, w.size(0)};
+    auto y = torch::empty({s.batch, s.out}, a.options());
+    auto run = [&](auto zero) {
+      using S = decltype(zero);
+      DenseForward<S>(s, {Ptr<S>(a), Ptr<S>(b), Ptr<S>(w), Ptr<S>(bias), nullptr, Out<S>(y), nullptr, nullptr,
+                          nullptr, nullptr});
+    };
+    if (a.scalar_type() == torch::kFloat32) run(float{});
+    else run(double{});
+    ctx->save_for_backward({a, b, w});
+    ctx->saved_data["grad_a"] = a_in.requires_grad();
+    ctx->saved_data["grad_b"] = b_in.defined() && b_in.requires_grad();
+    return y;
+  }
+
+  static variable_list backward(AutogradContext* ctx, variable_list grads) {
+    const auto saved = ctx->get_saved_variables();
+    const auto& a = saved[0];
+    const auto& b = saved[1];
+    const auto& w = saved[2];
+    const auto dy = grads[0].contiguous();
+    const DenseShape s{a.size(0), a.size(1), b.defined() ? b.size(1) : 0, w.size(0)};
+    torch::Tensor ga, gb;
+    if (ctx->saved_data["grad_a"].toBool()) ga = torch::empty_like(a);
+    if (ctx->saved_data["grad_b"].toBool()) gb = torch::empty_like(b);
+    auto gw = torch::empty_like(w), gbias = torch::empty({s.out}, w.options());
+    auto run = [&](auto zero) {
+      using S = decltype(zero);
+      DenseBackward<S>(s, {Ptr<S>(a), Ptr<S>(b), Ptr<S>(w), nullptr, Ptr<S>(dy), nullptr,
+                           ga.defined() ? Out<S>(ga) : nullptr, gb.defined() ? Out<S>(gb) : nullptr, Out<S>(gw),
+                           Out<S>(gbias)});
+    };
+    if (a.scalar_type() == torch::kFloat32) run(float{});
+    else run(double{});
+    return {ga, gb, gw, gbias};
+  }
+};
+
 }  // namespace
+
+torch::Tensor FusedLinear(const torch::Tensor& a, const torch::Tensor& b, const torch::Tensor& weight,
+                          const torch::Tensor& bias) {
+  const std::int64_t in = a.size(1) + (b.defined() ? b.size(1) : 0);
+  if (a.dim() != 2 || (b.defined() && (b.dim() != 2 || b.size(0) != a.size(0))) || weight.dim() != 2 ||
+      weight.size(1) != in || bias.dim() != 1 || bias.size(0) != weight.size(0) ||
+      (b.defined() && b.scalar_type() != a.scalar_type()) || weight.scalar_type() != a.scalar_type() ||
+      (a.scalar_type() != torch::kFloat32 && a.scalar_type() != torch::kFloat64))
+    throw Error(fmt::format("fused linear: inputs of {} float columns in all for a {} x {} weight", in,
+                            weight.size(0), weight.size(1)));
+  // An autograd input cannot be undefined: "no second block" is a B x 0 one.
+  return FusedDense::apply(a, b.defined() ? b : torch::empty({a.size(0), 0}, a.options()), weight, bias);
+}
 
 FusedLstmImpl::FusedLstmImpl(std::int64_t input, std::int64_t hidden, std::int64_t layers)
     : input_size(input), hidden_size(hidden), num_layers(layers) {

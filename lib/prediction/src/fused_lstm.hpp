@@ -24,4 +24,11 @@ struct FusedLstmImpl : torch::nn::Module {
 };
 TORCH_MODULE(FusedLstm);
 
+// [a | b] weight^T + bias with weight and bias a torch::nn::Linear's (out x (A + B), out), as
+// one autograd node on the same kernels; b may be undefined (a alone). The backward skips the
+// gradient of a block that does not require one (frozen image features), which the
+// concatenate-then-Linear form always computes.
+torch::Tensor FusedLinear(const torch::Tensor& a, const torch::Tensor& b, const torch::Tensor& weight,
+                          const torch::Tensor& bias);
+
 }  // namespace handpose::prediction::internal

@@ -12,6 +12,10 @@ template <typename S>
 void Forward(const LstmShape&, const LstmForwardArgs<S>&);
 template <typename S>
 void Backward(const LstmShape&, const LstmBackwardArgs<S>&);
+template <typename S>
+void DenseForward(const DenseShape&, const DenseArgs<S>&);
+template <typename S>
+void DenseBackward(const DenseShape&, const DenseArgs<S>&);
 }  // namespace avx2
 #endif
 
@@ -45,11 +49,31 @@ void LstmBackward(const LstmShape& s, const LstmBackwardArgs<Scalar>& a) {
   baseline::Backward<Scalar>(s, a);
 }
 
+template <typename Scalar>
+void DenseForward(const DenseShape& s, const DenseArgs<Scalar>& a) {
+#if HANDPOSE_PREDICTION_AVX2_KERNEL
+  if (UseAvx2()) return avx2::DenseForward<Scalar>(s, a);
+#endif
+  baseline::DenseForward<Scalar>(s, a);
+}
+
+template <typename Scalar>
+void DenseBackward(const DenseShape& s, const DenseArgs<Scalar>& a) {
+#if HANDPOSE_PREDICTION_AVX2_KERNEL
+  if (UseAvx2()) return avx2::DenseBackward<Scalar>(s, a);
+#endif
+  baseline::DenseBackward<Scalar>(s, a);
+}
+
 const char* LstmKernelIsa() { return UseAvx2() ? "avx2-fma" : "baseline"; }
 
 template void LstmForward<float>(const LstmShape&, const LstmForwardArgs<float>&);
 template void LstmForward<double>(const LstmShape&, const LstmForwardArgs<double>&);
 template void LstmBackward<float>(const LstmShape&, const LstmBackwardArgs<float>&);
 template void LstmBackward<double>(const LstmShape&, const LstmBackwardArgs<double>&);
+template void DenseForward<float>(const DenseShape&, const DenseArgs<float>&);
+template void DenseForward<double>(const DenseShape&, const DenseArgs<double>&);
+template void DenseBackward<float>(const DenseShape&, const DenseArgs<float>&);
+template void DenseBackward<double>(const DenseShape&, const DenseArgs<double>&);
 
 }  // namespace handpose::prediction::internal

@@ -64,6 +64,31 @@ void LstmForward(const LstmShape& s, const LstmForwardArgs<Scalar>& a);
 template <typename Scalar>
 void LstmBackward(const LstmShape& s, const LstmBackwardArgs<Scalar>& a);
 
+// A dense layer on two column blocks of one input, y = [a | b] W^T + bias (b may be empty,
+// in_b = 0): the head's first layer sees [image features | LSTM vector] without the
+// concatenation and, in backward, without the gradient of a block that needs none (frozen
+// features). W is out x (in_a + in_b), row-major as torch::nn::Linear stores it.
+struct DenseShape {
+  std::int64_t batch = 0, in_a = 0, in_b = 0, out = 0;
+};
+template <typename Scalar>
+struct DenseArgs {
+  const Scalar* a;     // B x in_a
+  const Scalar* b;     // B x in_b (null if in_b = 0)
+  const Scalar* w;     // out x (in_a + in_b)
+  const Scalar* bias;  // out
+  const Scalar* grad_y;  // backward: B x out
+  Scalar* y;           // forward: B x out
+  Scalar* grad_a;      // backward, null = not wanted
+  Scalar* grad_b;      // backward, null = not wanted
+  Scalar* grad_w;      // backward
+  Scalar* grad_bias;   // backward
+};
+template <typename Scalar>
+void DenseForward(const DenseShape& s, const DenseArgs<Scalar>& a);
+template <typename Scalar>
+void DenseBackward(const DenseShape& s, const DenseArgs<Scalar>& a);
+
 // Which build of the kernels runs ("avx2-fma" or "baseline"), for logs and benchmarks.
 const char* LstmKernelIsa();
 

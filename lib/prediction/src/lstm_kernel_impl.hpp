@@ -89,9 +89,35 @@ void Backward(const LstmShape& s, const LstmBackwardArgs<S>& a) {
     StepM<S>(a.grad_x + t * D, B, D, Eigen::OuterStride<>(T * D)) = dx_tm.middleRows(t * B, B);
 }
 
+template <typename S>
+void DenseForward(const DenseShape& s, const DenseArgs<S>& a) {
+  const Eigen::Index B = s.batch, Ia = s.in_a, Ib = s.in_b, O = s.out;
+  const CMapM<S> w(a.w, O, Ia + Ib);
+  MapM<S> y(a.y, B, O);
+  y.noalias() = CMapM<S>(a.a, B, Ia) * w.leftCols(Ia).transpose();
+  if (Ib > 0) y.noalias() += CMapM<S>(a.b, B, Ib) * w.rightCols(Ib).transpose();
+  y.rowwise() += Eigen::Map<const Eigen::Matrix<S, 1, Eigen::Dynamic>>(a.bias, O);
+}
+
+template <typename S>
+void DenseBackward(const DenseShape& s, const DenseArgs<S>& a) {
+  const Eigen::Index B = s.batch, Ia = s.in_a, Ib = s.in_b, O = s.out;
+  const CMapM<S> w(a.w, O, Ia + Ib), dy(a.grad_y, B, O);
+  MapM<S> dw(a.grad_w, O, Ia + Ib);
+  dw.leftCols(Ia).noalias() = dy.transpose() * CMapM<S>(a.a, B, Ia);
+  if (Ib > 0) dw.rightCols(Ib).noalias() = dy.transpose() * CMapM<S>(a.b, B, Ib);
+  Eigen::Map<Eigen::Matrix<S, 1, Eigen::Dynamic>>(a.grad_bias, O) = dy.colwise().sum();
+  if (a.grad_a) MapM<S>(a.grad_a, B, Ia).noalias() = dy * w.leftCols(Ia);
+  if (a.grad_b && Ib > 0) MapM<S>(a.grad_b, B, Ib).noalias() = dy * w.rightCols(Ib);
+}
+
 template void Forward<float>(const LstmShape&, const LstmForwardArgs<float>&);
 template void Forward<double>(const LstmShape&, const LstmForwardArgs<double>&);
 template void Backward<float>(const LstmShape&, const LstmBackwardArgs<float>&);
 template void Backward<double>(const LstmShape&, const LstmBackwardArgs<double>&);
+template void DenseForward<float>(const DenseShape&, const DenseArgs<float>&);
+template void DenseForward<double>(const DenseShape&, const DenseArgs<double>&);
+template void DenseBackward<float>(const DenseShape&, const DenseArgs<float>&);
+template void DenseBackward<double>(const DenseShape&, const DenseArgs<double>&);
 
 }  // namespace handpose::prediction::internal::HANDPOSE_LSTM_ISA_NAMESPACE

@@ -94,6 +94,28 @@ torch::Tensor GraspNetImpl::SequenceOutputs(const torch::Tensor& seq) {
 }
 
 torch::Tensor GraspNetImpl::Head(const torch::Tensor& image_vec, const torch::Tensor& seq_vec) {
+  if (fused_lstm) {
+    // The same Linear parameters through the fused dense kernel: at the thesis sizes the first
+    // layer of the combined head ((2 x 2048 + 64) x 256) costs more than the whole LSTM, and
+    // libtorch's BLAS here runs it at a third of the AVX2 kernel's speed; the frozen features
+    // also need no input gradient.
+    torch::Tensor x;
+    bool first = true;
+    for (const auto& child : head->children()) {
+      if (const auto* linear = child->as<torch::nn::Linear>()) {
+        if (first) {
+          x = image_vec.defined() ? FusedLinear(image_vec, seq_vec, linear->weight, linear->bias)
+                                  : FusedLinear(seq_vec, {}, linear->weight, linear->bias);
+          first = false;
+        } else {
+          x = FusedLinear(x, {}, linear->weight, linear->bias);
+        }
+      } else {
+        x = torch::relu(x);  // the head holds Linear and ReLU only (constructor)
+      }
+    }
+    return x;
+  }
   std::vector<torch::Tensor> parts;
   if (image_vec.defined()) parts.push_back(image_vec);
   if (seq_vec.defined()) parts.push_back(seq_vec);

@@ -26,9 +26,10 @@ struct NetworkConfig {
   int sequence_length = 50;  // L frames (13 in the task experiment, §6.8.2)
   int lstm_hidden = 64;
   int lstm_layers = 1;
-  // "fused": the whole-sequence LSTM of fused_lstm.cpp (one autograd node per layer);
-  // "torch": torch::nn::LSTM. Same parameters, names and numbers (to float rounding): the
-  // switch exists to compare the two (tests, bench_prediction), not to change results.
+  // "fused": the whole-sequence LSTM and dense head kernels of fused_lstm.cpp (one autograd
+  // node per layer); "torch": torch::nn::LSTM and torch::nn::Linear forwards (the code before
+  // the fused kernels). Same parameters, names and numbers (to float rounding): the switch
+  // exists to compare the two (tests, bench_training), not to change results.
   std::string lstm_kernel = "fused";
 
   // Image branch: one backbone shared by the full frame and the hand crop.
