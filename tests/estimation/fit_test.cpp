@@ -197,6 +197,75 @@ TEST(PolynomialEncoder, RobustLossResistsGrossOutliers) {
   EXPECT_THROW(PolynomialEncoder::Fit(inputs, corrupted, {false}, options), ConfigError);
 }
 
+// The block-reduced fit (block_reduction.hpp) against two independent solutions of the whole
+// design: numpy.linalg.lstsq and the QR + SVD of all N x F rows; plus its rank.
+TEST(PolynomialEncoder, BlockReducedFitMatchesNumpyLstsqOfTheDesign) {
+  HANDPOSE_REQUIRE_PYTHON_MODULE("numpy");
+  // Ten finger combinations as in the thesis, the thesis's 48 DOFs.
+  const std::vector<std::uint8_t> masks = {0b11111, 0b01111, 0b11110, 0b00111, 0b01011,
+                                           0b00011, 0b00101, 0b00110, 0b10001, 0b01110};
+  const Eigen::MatrixXd inputs = test::RandomInputs(1500, masks, 21);
+  Rng rng(22);
+  Eigen::MatrixXd targets(inputs.rows(), 48);
+  for (Eigen::Index i = 0; i < targets.size(); ++i) targets.data()[i] = rng.Normal();
+  const std::vector<bool> wraps(48, false);
+  EncoderFitSummary blocks_summary, whole_summary;
+  const auto blocks = PolynomialEncoder::Fit(inputs, targets, wraps, {}, &blocks_summary);
+  EncoderFitOptions whole_options;
+  whole_options.block_reduction = false;
+  const auto whole = PolynomialEncoder::Fit(inputs, targets, wraps, whole_options, &whole_summary);
+
+  testing::TempDir tmp;
+  WriteCsv(tmp / "a.csv", DesignMatrix(Encoding::kQuadratic, inputs));
+  WriteCsv(tmp / "b.csv", targets);
+  testing::WriteText(tmp / "lstsq.py",
+                     "import numpy as np, sys\n"
+                     "a = np.loadtxt(sys.argv[1] + '/a.csv', delimiter=',')\n"
+                     "b = np.loadtxt(sys.argv[1] + '/b.csv', delimiter=',')\n"
+                     "x, res, rank, s = np.linalg.lstsq(a, b, rcond=None)\n"
+                     "np.savetxt(sys.argv[1] + '/x.csv', x, delimiter=',', fmt='%.17g')\n"
+                     "print(rank)\n");
+  const auto run = testing::RunProcess({testing::DebianPython(), (tmp / "lstsq.py").string(), tmp.path().string()});
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const Eigen::MatrixXd x_numpy = ReadCsv(tmp / "x.csv");  // F x 48
+  ASSERT_EQ(x_numpy.rows(), 136);
+  EXPECT_EQ(blocks_summary.numerical_rank, std::stoi(run.out));
+  EXPECT_EQ(blocks_summary.numerical_rank, whole_summary.numerical_rank);
+  EXPECT_LT(blocks_summary.numerical_rank, 136);  // rank-deficient, as every real design
+  EXPECT_NEAR(blocks_summary.condition_number, whole_summary.condition_number, 1e-6 * whole_summary.condition_number);
+  const Eigen::MatrixXd x_blocks = blocks.coefficients().transpose();
+  EXPECT_LT((x_blocks - x_numpy).norm(), 1e-9 * x_numpy.norm()) << (x_blocks - x_numpy).norm();
+  EXPECT_LT((blocks.coefficients() - whole.coefficients()).norm(), 1e-9 * whole.coefficients().norm());
+  EXPECT_LT((blocks_summary.train_rmse - whole_summary.train_rmse).cwiseAbs().maxCoeff(), 1e-12);
+}
+
+// Minimum norm on a rank-deficient design: the block-reduced coefficients have no component
+// in the design's null space (from a Jacobi SVD of the whole design, computed here), and
+// moving along it keeps the residual and grows the norm.
+TEST(PolynomialEncoder, BlockReducedFitIsTheMinimumNormSolution) {
+  // Three combinations only: many more null directions than the flags' s_i = s_i^2.
+  const Eigen::MatrixXd inputs = test::RandomInputs(400, {0b00011, 0b00111, 0b10001}, 23);
+  Rng rng(24);
+  Eigen::MatrixXd targets(inputs.rows(), 3);
+  for (Eigen::Index i = 0; i < targets.size(); ++i) targets.data()[i] = rng.Normal();
+  const auto fit = PolynomialEncoder::Fit(inputs, targets, std::vector<bool>(3, false), {});
+  const Eigen::MatrixXd a = DesignMatrix(Encoding::kQuadratic, inputs);
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(a, Eigen::ComputeFullV);
+  const auto& sv = svd.singularValues();
+  int rank = 0;
+  while (rank < sv.size() && sv[rank] > sv[0] * 1e-10) ++rank;
+  ASSERT_LT(rank, 100);  // far from full rank (136)
+  const Eigen::MatrixXd null = svd.matrixV().rightCols(a.cols() - rank);
+  ASSERT_LT((a * null).norm(), 1e-8 * sv[0]);
+  const Eigen::MatrixXd x = fit.coefficients().transpose();  // F x 3
+  EXPECT_LT((null.transpose() * x).norm(), 1e-9 * x.norm());
+  // The residual is the least-squares one: A^T (A x - b) = 0.
+  EXPECT_LT((a.transpose() * (a * x - targets)).norm(), 1e-8 * (a.transpose() * targets).norm());
+  const Eigen::MatrixXd moved = x + null.col(0) * Eigen::RowVectorXd::Constant(3, 0.2);
+  EXPECT_NEAR((a * moved - targets).norm(), (a * x - targets).norm(), 1e-8 * targets.norm());
+  EXPECT_GT(moved.norm(), x.norm() + 1e-3);
+}
+
 TEST(PolynomialEncoder, BadInputIsReported) {
   Eigen::MatrixXd inputs = test::RandomInputs(20, {0b11111}, 1);
   Eigen::MatrixXd targets = Eigen::MatrixXd::Zero(20, 2);

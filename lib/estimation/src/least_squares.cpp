@@ -13,8 +13,9 @@ namespace handpose::estimation {
 namespace {
 
 // SVD-based solve of min ||A X - B||^2 + ridge ||X||^2 (all coefficients penalised).
+// rcond_rows: the N of numpy's default rcond (A's rows, also when `a` is a reduced system).
 LeastSquaresSolution SolvePenalisedAll(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b, double ridge,
-                                       double rcond) {
+                                       double rcond, Eigen::Index rcond_rows) {
   const Eigen::Index n = a.rows(), f = a.cols();
   // Reduce to the F x F triangle first: the SVD then costs O(F^3) instead of O(N F^2)
   // and the blocked QR does the O(N F^2) part at level-3 speed. ||A X - B|| and
@@ -32,7 +33,7 @@ LeastSquaresSolution SolvePenalisedAll(const Eigen::MatrixXd& a, const Eigen::Ma
   }
   Eigen::BDCSVD<Eigen::MatrixXd> svd(r, Eigen::ComputeThinU | Eigen::ComputeThinV);
   const Eigen::VectorXd& s = svd.singularValues();
-  if (rcond < 0) rcond = std::numeric_limits<double>::epsilon() * static_cast<double>(std::max(n, f));
+  if (rcond < 0) rcond = std::numeric_limits<double>::epsilon() * static_cast<double>(std::max(rcond_rows, f));
   const double s_max = s.size() > 0 ? s[0] : 0.0;
   LeastSquaresSolution out;
   out.singular_values = s;
@@ -60,7 +61,7 @@ LeastSquaresSolution SolveLeastSquares(const Eigen::MatrixXd& a, const Eigen::Ma
   if (!a.allFinite() || !b.allFinite()) throw Error("least squares: expected finite design and targets");
   if (!(options.ridge_lambda >= 0)) throw Error("least squares: ridge lambda must be >= 0");
   const int c = options.unpenalized_column;
-  if (options.ridge_lambda == 0 || c < 0) return SolvePenalisedAll(a, b, options.ridge_lambda, options.rcond);
+  if (options.ridge_lambda == 0 || c < 0) return SolvePenalisedAll(a, b, options.ridge_lambda, options.rcond, a.rows());
 
   if (c >= a.cols()) throw Error("least squares: unpenalized column out of range");
   const double value = a(0, c);
@@ -73,7 +74,7 @@ LeastSquaresSolution SolveLeastSquares(const Eigen::MatrixXd& a, const Eigen::Ma
   const Eigen::RowVectorXd mean_b = b.colwise().mean();
   rest.rowwise() -= mean_a;
   LeastSquaresSolution inner =
-      SolvePenalisedAll(rest, b.rowwise() - mean_b, options.ridge_lambda, options.rcond);
+      SolvePenalisedAll(rest, b.rowwise() - mean_b, options.ridge_lambda, options.rcond, rest.rows());
   LeastSquaresSolution out;
   out.rank = inner.rank + 1;
   out.condition_number = inner.condition_number;
@@ -87,6 +88,18 @@ LeastSquaresSolution SolveLeastSquares(const Eigen::MatrixXd& a, const Eigen::Ma
   out.row_space.block(0, 1, c, inner.rank) = inner.row_space.topRows(c);
   out.row_space.block(c + 1, 1, a.cols() - c - 1, inner.rank) = inner.row_space.bottomRows(a.cols() - c - 1);
   return out;
+}
+
+LeastSquaresSolution SolveReducedLeastSquares(const Eigen::MatrixXd& s, const Eigen::MatrixXd& c,
+                                              Eigen::Index original_rows, const LeastSquaresOptions& options) {
+  if (s.rows() == 0 || s.cols() == 0) throw Error("least squares: expected a non-empty reduced system");
+  if (s.rows() != c.rows())
+    throw Error("least squares: reduced system has " + std::to_string(s.rows()) + " rows, targets " +
+                std::to_string(c.rows()));
+  if (!(options.ridge_lambda >= 0)) throw Error("least squares: ridge lambda must be >= 0");
+  if (options.ridge_lambda > 0 && options.unpenalized_column >= 0)
+    throw Error("least squares: a reduced system cannot leave a column unpenalised (use the design)");
+  return SolvePenalisedAll(s, c, options.ridge_lambda, options.rcond, std::max(original_rows, s.rows()));
 }
 
 }  // namespace handpose::estimation

@@ -14,6 +14,7 @@
 #include "handpose/estimation/least_squares.hpp"
 #include "handpose/estimation/pose_layout.hpp"
 #include "handpose/estimation/quadratic_kernel.hpp"
+#include "block_reduction.hpp"
 
 namespace handpose::estimation {
 
@@ -148,21 +149,33 @@ PolynomialEncoder PolynomialEncoder::Fit(const Eigen::MatrixXd& inputs, const Ei
     center[d] = CircularMean(y.col(d));
     for (Eigen::Index i = 0; i < y.rows(); ++i) y(i, d) = UnwrapAround(y(i, d), center[d]);
   }
-  const Eigen::MatrixXd design = DesignMatrix(options.encoding, inputs);
   LeastSquaresOptions ls_options;
   ls_options.ridge_lambda = options.ridge_lambda;
   ls_options.rcond = options.rcond;
-  const LeastSquaresSolution ls = SolveLeastSquares(design, y, ls_options);
+  // The N x F design is only built where something needs it: the whole-design solve, the
+  // robust refinement and the summary's residuals.
+  Eigen::MatrixXd design;
+  const auto need_design = [&]() -> const Eigen::MatrixXd& {
+    if (design.size() == 0) design = DesignMatrix(options.encoding, inputs);
+    return design;
+  };
+  LeastSquaresSolution ls;
+  if (options.block_reduction && options.ridge_lambda == 0) {
+    const auto reduced = detail::ReduceByContactBlocks(options.encoding, inputs, y);
+    ls = SolveReducedLeastSquares(reduced.s, reduced.c, inputs.rows(), ls_options);
+  } else {
+    ls = SolveLeastSquares(need_design(), y, ls_options);
+  }
   Eigen::MatrixXd c = ls.x;  // F x n_dof
-  if (options.robust != RobustLoss::kNone) RobustRefine(design, y, ls, options, &c);
+  if (options.robust != RobustLoss::kNone) RobustRefine(need_design(), y, ls, options, &c);
 
   PolynomialEncoder encoder(options.encoding, c.transpose(), wraps, center);
   if (summary != nullptr) {
     summary->num_samples = static_cast<int>(inputs.rows());
-    summary->num_features = static_cast<int>(design.cols());
+    summary->num_features = NumFeatures(options.encoding);
     summary->numerical_rank = ls.rank;
     summary->condition_number = ls.condition_number;
-    Eigen::MatrixXd residual = design * c - y;
+    Eigen::MatrixXd residual = need_design() * c - y;
     for (Eigen::Index d = 0; d < y.cols(); ++d)
       if (wraps[d]) residual.col(d) = residual.col(d).unaryExpr([](double a) { return WrapAngleRad(a); });
     summary->train_rmse = (residual.colwise().squaredNorm() / static_cast<double>(y.rows())).cwiseSqrt().transpose();

@@ -29,4 +29,12 @@ struct LeastSquaresSolution {
 LeastSquaresSolution SolveLeastSquares(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b,
                                        const LeastSquaresOptions& options = {});
 
+// The same solution of min ||A X - B|| from an equivalent smaller system S X = C (S^T S =
+// A^T A, S^T C = A^T B, S obtained from A by orthogonal transformations, e.g. stacked R
+// factors of row blocks): singular values, rank, condition number and row space are A's.
+// original_rows = N of A, for the default rcond. Ridge only with unpenalized_column = -1
+// (the free intercept needs A's column means); throws Error otherwise.
+LeastSquaresSolution SolveReducedLeastSquares(const Eigen::MatrixXd& s, const Eigen::MatrixXd& c,
+                                              Eigen::Index original_rows, const LeastSquaresOptions& options = {});
+
 }  // namespace handpose::estimation

@@ -25,6 +25,11 @@ struct EncoderFitOptions {
   // design's row space; loss scale = 1.4826 MAD of the LS residuals x 1.345 (Huber) or
   // x 2.385 (Cauchy). Not combinable with a ridge.
   RobustLoss robust = RobustLoss::kNone;
+  // Least squares on the design's contact-flag blocks (block_reduction.hpp): the same
+  // minimum-norm solution (to rounding) at a fraction of the cost. false: one QR + SVD of
+  // the whole N x F design (the reference the tests and bench_fit compare against). Used for
+  // ridge = 0 only (the free intercept of the ridge needs the whole design).
+  bool block_reduction = true;
   int robust_max_iterations = 50;
   std::string Validate() const;  // "" if valid, else the reason
 };
