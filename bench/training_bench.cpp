@@ -6,10 +6,13 @@
 // thesis-sized setting of experiments/README (image branch = frozen small-CNN-shaped backbone,
 // features cached: 2 x 2048 per frame at 64 px) with the same LSTM and head.
 //   bench_training [--rounds 3] [--epochs 3] [--threads 1] [--networks gaze,combined]
+//   bench_training --fold-estimate [--threads 1]   (CPU cost of a thesis-sized fold, below)
 // Each round runs every variant once (interleaved, so load drift hits all alike); the table
 // shows the median epoch time over rounds x epochs as samples/s and the ratios.
 #include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <ctime>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -116,11 +119,116 @@ struct Setup {
   int image_features = 0;
 };
 
+double CpuSeconds() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
+// --fold-estimate: the CPU cost of one thesis-sized fold (experiments/README: the bottles fold
+// holding out O1, 44,746 training and 14,451 validation frames, 40 epochs, batch 32) per
+// network, from measured pieces on synthetic data of the same shapes (per-batch and
+// per-validation-frame costs do not depend on the data's content or size):
+//   epoch CPU  = CPU(2 epochs) - CPU(1 epoch), no validation, N frames -> per batch;
+//   validation = CPU(1 epoch + validation of N frames) - CPU(1 epoch)   -> per frame;
+//   image networks' setup (unchanged by the LSTM kernels): one epoch of the scratch small CNN
+//   (pre-training, per batch) + one backbone pass per frame of the recording (59,197).
+// fold = setup + 40 x (1,399 batches + 14,451 validation frames).
+int FoldEstimate(int threads) {
+  constexpr double kTrain = 44746, kVal = 14451, kAll = 59197, kEpochs = 40, kBatch = 32;
+  const fs::path work = fs::temp_directory_path() / ("handpose_bench_fold_" + std::to_string(::getpid()));
+  fs::create_directories(work);
+  const fs::path configs = fs::path(HANDPOSE_BENCH_SOURCE_DIR) / "configs/train";
+  const auto backbone = work / "small_cnn.pt";
+  std::ofstream(work / "backbone.py") << kBackbone;
+  Run("/usr/bin/python3 " + (work / "backbone.py").string() + " " + backbone.string());
+  const auto gaze = Data(20, false), images = Data(5, true);
+  const auto cache = work / "features.h5";
+  auto cpu_of = [&](pred::TrainOptions o, const io::GraspSamples& d, bool validate) {
+    fs::remove_all(o.out_dir);
+    const double t0 = CpuSeconds();
+    pred::TrainNetwork(o, d, validate ? &d : nullptr);
+    return CpuSeconds() - t0;
+  };
+  auto options = [&](pred::NetworkConfig c, const char* kernel, int epochs) {
+    pred::TrainOptions o;
+    o.config = c;
+    o.config.lstm_kernel = kernel;
+    o.config.epochs = epochs;
+    o.threads = threads;
+    o.show_progress = false;
+    o.out_dir = work / "run";
+    o.feature_cache = cache;
+    return o;
+  };
+  // Setup pieces of the image networks: the scratch small CNN's training batch at 64 px and
+  // one backbone pass per frame (the feature cache filled from empty).
+  pred::NetworkConfig scratch = pred::LoadConfigFile(configs / "hand.toml");
+  scratch.image_size = kImageSide;
+  scratch.backbone = "small";
+  scratch.backbone_training = "scratch";
+  const double n_img = static_cast<double>(images.size());
+  const double batches_img = std::ceil(n_img / kBatch);
+  const double pre_batch = (cpu_of(options(scratch, "torch", 2), images, false) -
+                            cpu_of(options(scratch, "torch", 1), images, false)) / batches_img;
+  pred::NetworkConfig frozen = pred::LoadConfigFile(configs / "hand.toml");
+  frozen.backbone = "torchscript";
+  frozen.backbone_weights = backbone.string();
+  frozen.backbone_training = "frozen";
+  frozen.image_size = kImageSide;
+  fs::remove(cache);
+  const double cold = cpu_of(options(frozen, "torch", 1), images, false);
+  const double warm = cpu_of(options(frozen, "torch", 1), images, false);
+  const double feature_frame = (cold - warm) / n_img;
+  const double setup_img = kTrain / kBatch * pre_batch + kAll * feature_frame;
+  std::printf("thesis-sized fold, CPU time per piece (measured) and per fold (extrapolated), %d thread(s)\n", threads);
+  std::printf("image setup: scratch small CNN %.1f ms/batch (pre-training epoch %.1f min), backbone %.2f ms/frame "
+              "(%.1f min for %.0f frames)\n",
+              1e3 * pre_batch, kTrain / kBatch * pre_batch / 60, 1e3 * feature_frame, kAll * feature_frame / 60, kAll);
+  std::printf("%-9s %-6s %12s %14s %12s %14s\n", "network", "kernel", "ms/batch", "val ms/frame", "setup min",
+              "fold CPU-min");
+  for (const char* name : {"gaze", "hand", "combined"}) {
+    pred::NetworkConfig c = pred::LoadConfigFile(configs / (std::string(name) + ".toml"));
+    const bool img = pred::UsesImages(c.kind);
+    if (img) {  // as measured in docs/prediction.md: frozen after pre-training, features cached
+      c.backbone = "torchscript";
+      c.backbone_weights = backbone.string();
+      c.backbone_training = "frozen";
+      c.image_size = kImageSide;
+    }
+    const auto& d = img ? images : gaze;
+    const double n = static_cast<double>(d.size()), batches = std::ceil(n / kBatch);
+    for (const char* kernel : {"fused", "torch"}) {
+      const double one = cpu_of(options(c, kernel, 1), d, false);
+      const double two = cpu_of(options(c, kernel, 2), d, false);
+      const double val = cpu_of(options(c, kernel, 1), d, true);
+      const double per_batch = (two - one) / batches, per_val = std::max(0.0, val - one) / n;
+      const double setup = img ? setup_img : 0.0;
+      const double fold = setup + kEpochs * (std::ceil(kTrain / kBatch) * per_batch + kVal * per_val);
+      std::printf("%-9s %-6s %12.2f %14.3f %12.1f %14.1f\n", name, kernel, 1e3 * per_batch, 1e3 * per_val, setup / 60,
+                  fold / 60);
+    }
+  }
+  fs::remove_all(work);
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   int rounds = 3, epochs = 3, threads = 1;
   std::string networks = "gaze,combined";
+  for (int i = 1; i < argc; ++i)
+    if (std::string(argv[i]) == "--fold-estimate") {
+      for (int j = 1; j + 1 < argc; ++j)
+        if (std::string(argv[j]) == "--threads") threads = std::max(1, std::atoi(argv[j + 1]));
+      try {
+        return FoldEstimate(threads);
+      } catch (const std::exception& e) {
+        std::fprintf(stderr, "bench_training: %s\n", e.what());
+        return 1;
+      }
+    }
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string k = argv[i], v = argv[i + 1];
     if (k == "--rounds") rounds = std::max(1, std::atoi(v.c_str()));

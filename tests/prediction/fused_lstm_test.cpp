@@ -177,7 +177,7 @@ TEST(FusedLstm, RejectsBadShapes) {
   EXPECT_THROW(fused->forward(torch::zeros({2, 5, 3}, torch::kInt64), {z, z}), Error);
 }
 
-// Three epochs of each LSTM network on the toy set with the fused kernel and with
+// Three epochs of each network on the toy set with the fused kernel and with
 // torch::nn::LSTM: same seed, same data order, same initial weights, so the loss curves may
 // differ only by float rounding (different summation orders) amplified by training.
 class SameCurve : public ::testing::TestWithParam<NetworkKind> {};
@@ -226,8 +226,9 @@ TEST_P(SameCurve, ThreeEpochsFusedEqualTorchLstm) {
   EXPECT_EQ(like.rows(), data.size());
 }
 
-INSTANTIATE_TEST_SUITE_P(LstmNetworks, SameCurve,
-                         ::testing::Values(NetworkKind::kGaze, NetworkKind::kCombined, NetworkKind::kVrHand,
+// The hand network has no LSTM but its head runs on the fused dense kernel too.
+INSTANTIATE_TEST_SUITE_P(Networks, SameCurve,
+                         ::testing::Values(NetworkKind::kHand, NetworkKind::kGaze, NetworkKind::kCombined, NetworkKind::kVrHand,
                                            NetworkKind::kVrGaze, NetworkKind::kVrCombined),
                          [](const auto& info) {
                            auto name = NetworkName(info.param);

@@ -94,7 +94,7 @@ torch::Tensor GraspNetImpl::SequenceOutputs(const torch::Tensor& seq) {
 }
 
 torch::Tensor GraspNetImpl::Head(const torch::Tensor& image_vec, const torch::Tensor& seq_vec) {
-  if (fused_lstm) {
+  if (config.lstm_kernel == "fused") {
     // The same Linear parameters through the fused dense kernel: at the thesis sizes the first
     // layer of the combined head ((2 x 2048 + 64) x 256) costs more than the whole LSTM, and
     // libtorch's BLAS here runs it at a third of the AVX2 kernel's speed; the frozen features
@@ -104,7 +104,7 @@ torch::Tensor GraspNetImpl::Head(const torch::Tensor& image_vec, const torch::Te
     for (const auto& child : head->children()) {
       if (const auto* linear = child->as<torch::nn::Linear>()) {
         if (first) {
-          x = image_vec.defined() ? FusedLinear(image_vec, seq_vec, linear->weight, linear->bias)
+          x = image_vec.defined() ? FusedLinear(image_vec, seq_vec, linear->weight, linear->bias)  // seq_vec may be undefined (hand)
                                   : FusedLinear(seq_vec, {}, linear->weight, linear->bias);
           first = false;
         } else {
