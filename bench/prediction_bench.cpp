@@ -1,5 +1,5 @@
-// Training throughput of the gaze network (thesis §6.5.2 defaults: L = 50, LSTM 64, dense
-// 64-32, batch 32, SGD Nesterov) in samples/s, against the same architecture, data, window
+// Training throughput of the gaze network (DefaultConfig: L = 50, LSTM 64, dense 256-64,
+// batch 32, SGD Nesterov) in samples/s, against the same architecture, data, window
 // rule and thread count in PyTorch; and one hand-image epoch with a warm feature cache vs one
 // that runs the frozen backbone. Times are the epoch loop only (manual time), both sides.
 //   bench_prediction --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
@@ -107,7 +107,8 @@ void BM_GazeTrainEpoch_Handpose(benchmark::State& state) {
 BENCHMARK(BM_GazeTrainEpoch_Handpose)->UseManualTime()->Unit(benchmark::kMillisecond)->Iterations(3);
 
 // The same network in PyTorch: LSTM(3, 64) from explicit zero states on windows of the last
-// 50 rows of the trial (shorter at the trial start), 64-32-6 head, weighted CE with Keras
+// 50 rows of the trial (shorter at the trial start), 256-64-6 head (until issue 15 this peer
+// had a 64-32-6 head, smaller than ours), weighted CE with Keras
 // semantics, SGD Nesterov 0.9 with time decay; one epoch per call, loop time only. Two ways to
 // take each row's last state: "packed" (pack_padded_sequence, the idiomatic PyTorch way) and
 // "gather" (unpacked LSTM, output at each row's last valid step: what handpose does, see
@@ -136,8 +137,8 @@ class Net(torch.nn.Module):
     def __init__(self):
         super().__init__()
         self.lstm = torch.nn.LSTM(3, 64, 1, batch_first=True)
-        self.head = torch.nn.Sequential(torch.nn.Linear(64, 64), torch.nn.ReLU(), torch.nn.Linear(64, 32),
-                                        torch.nn.ReLU(), torch.nn.Linear(32, C))
+        self.head = torch.nn.Sequential(torch.nn.Linear(64, 256), torch.nn.ReLU(), torch.nn.Linear(256, 64),
+                                        torch.nn.ReLU(), torch.nn.Linear(64, C))
     def forward(self, seq, lengths):
         b = seq.shape[0]
         h0 = torch.zeros(1, b, 64); c0 = torch.zeros(1, b, 64)

@@ -6,6 +6,7 @@
 // thesis-sized setting of experiments/README (image branch = frozen small-CNN-shaped backbone,
 // features cached: 2 x 2048 per frame at 64 px) with the same LSTM and head.
 //   bench_training [--rounds 3] [--epochs 3] [--threads 1] [--networks gaze,combined]
+//                  [--variants fused,torch,python]   (a subset: for a profiler)
 //   bench_training --fold-estimate [--threads 1]   (CPU cost of a thesis-sized fold, below)
 // Each round runs every variant once (interleaved, so load drift hits all alike); the table
 // shows the median epoch time over rounds x epochs as samples/s and the ratios.
@@ -217,7 +218,7 @@ int FoldEstimate(int threads) {
 
 int main(int argc, char** argv) {
   int rounds = 3, epochs = 3, threads = 1;
-  std::string networks = "gaze,combined";
+  std::string networks = "gaze,combined", variants = "fused,torch,python";
   for (int i = 1; i < argc; ++i)
     if (std::string(argv[i]) == "--fold-estimate") {
       for (int j = 1; j + 1 < argc; ++j)
@@ -235,6 +236,7 @@ int main(int argc, char** argv) {
     else if (k == "--epochs") epochs = std::max(1, std::atoi(v.c_str()));
     else if (k == "--threads") threads = std::max(1, std::atoi(v.c_str()));
     else if (k == "--networks") networks = v;
+    else if (k == "--variants") variants = v;  // a subset, e.g. for a profiler
     else {
       std::fprintf(stderr, "usage: bench_training [--rounds N] [--epochs N] [--threads N] [--networks gaze,combined]\n");
       return 2;
@@ -287,6 +289,7 @@ int main(int argc, char** argv) {
     for (int r = 0; r < rounds; ++r) {
       for (auto& s : setups) {
         for (const char* kernel : {"fused", "torch"}) {
+          if (variants.find(kernel) == std::string::npos) continue;
           pred::TrainOptions o;
           o.config = s.config;
           o.config.lstm_kernel = kernel;
@@ -299,6 +302,7 @@ int main(int argc, char** argv) {
             times[s.name + "/" + kernel].push_back(m.seconds);
         }
         for (const char* mode : {"gather", "packed"}) {
+          if (variants.find("python") == std::string::npos) continue;
           std::string dense;
           for (int w : s.config.dense) dense += (dense.empty() ? "" : ",") + std::to_string(w);
           const auto cmd = fmt::format(
@@ -327,6 +331,10 @@ int main(int argc, char** argv) {
       auto rate = [&](const std::string& v) { return n / Median(times[s.name + "/" + v]); };
       const double fused = rate("fused"), torch_lstm = rate("torch");
       const double python = std::max(rate("python-gather"), rate("python-packed"));  // the faster peer
+      if (variants != "fused,torch,python") {
+        std::printf("%-9s %8.0f | %14.0f %14.0f (partial run)\n", s.name.c_str(), n, fused, torch_lstm);
+        continue;
+      }
       std::printf("%-9s %8.0f | %14.0f %14.0f %14.0f %14.0f | %9.2fx %9.2fx %9.2fx\n", s.name.c_str(), n, fused,
                   torch_lstm, rate("python-gather"), rate("python-packed"), fused / python, fused / torch_lstm,
                   torch_lstm / python);
