@@ -7,6 +7,16 @@
 namespace handpose::prediction::internal {
 
 #if HANDPOSE_PREDICTION_AVX2_KERNEL
+namespace avx512 {
+template <typename S>
+void Forward(const LstmShape&, const LstmForwardArgs<S>&);
+template <typename S>
+void Backward(const LstmShape&, const LstmBackwardArgs<S>&);
+template <typename S>
+void DenseForward(const DenseShape&, const DenseArgs<S>&);
+template <typename S>
+void DenseBackward(const DenseShape&, const DenseArgs<S>&);
+}  // namespace avx512
 namespace avx2 {
 template <typename S>
 void Forward(const LstmShape&, const LstmForwardArgs<S>&);
@@ -20,6 +30,18 @@ void DenseBackward(const DenseShape&, const DenseArgs<S>&);
 #endif
 
 namespace {
+bool UseAvx512() {
+#if HANDPOSE_PREDICTION_AVX2_KERNEL
+  static const bool available = [] {
+    __builtin_cpu_init();
+    return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl") &&
+           __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("avx512bw") && __builtin_cpu_supports("fma");
+  }();
+  return available;
+#else
+  return false;
+#endif
+}
 bool UseAvx2() {
 #if HANDPOSE_PREDICTION_AVX2_KERNEL
   static const bool available = [] {
@@ -36,6 +58,7 @@ bool UseAvx2() {
 template <typename Scalar>
 void LstmForward(const LstmShape& s, const LstmForwardArgs<Scalar>& a) {
 #if HANDPOSE_PREDICTION_AVX2_KERNEL
+  if (UseAvx512()) return avx512::Forward<Scalar>(s, a);
   if (UseAvx2()) return avx2::Forward<Scalar>(s, a);
 #endif
   baseline::Forward<Scalar>(s, a);
@@ -44,6 +67,7 @@ void LstmForward(const LstmShape& s, const LstmForwardArgs<Scalar>& a) {
 template <typename Scalar>
 void LstmBackward(const LstmShape& s, const LstmBackwardArgs<Scalar>& a) {
 #if HANDPOSE_PREDICTION_AVX2_KERNEL
+  if (UseAvx512()) return avx512::Backward<Scalar>(s, a);
   if (UseAvx2()) return avx2::Backward<Scalar>(s, a);
 #endif
   baseline::Backward<Scalar>(s, a);
@@ -52,6 +76,7 @@ void LstmBackward(const LstmShape& s, const LstmBackwardArgs<Scalar>& a) {
 template <typename Scalar>
 void DenseForward(const DenseShape& s, const DenseArgs<Scalar>& a) {
 #if HANDPOSE_PREDICTION_AVX2_KERNEL
+  if (UseAvx512()) return avx512::DenseForward<Scalar>(s, a);
   if (UseAvx2()) return avx2::DenseForward<Scalar>(s, a);
 #endif
   baseline::DenseForward<Scalar>(s, a);
@@ -60,12 +85,13 @@ void DenseForward(const DenseShape& s, const DenseArgs<Scalar>& a) {
 template <typename Scalar>
 void DenseBackward(const DenseShape& s, const DenseArgs<Scalar>& a) {
 #if HANDPOSE_PREDICTION_AVX2_KERNEL
+  if (UseAvx512()) return avx512::DenseBackward<Scalar>(s, a);
   if (UseAvx2()) return avx2::DenseBackward<Scalar>(s, a);
 #endif
   baseline::DenseBackward<Scalar>(s, a);
 }
 
-const char* LstmKernelIsa() { return UseAvx2() ? "avx2-fma" : "baseline"; }
+const char* LstmKernelIsa() { return UseAvx512() ? "avx512" : UseAvx2() ? "avx2-fma" : "baseline"; }
 
 template void LstmForward<float>(const LstmShape&, const LstmForwardArgs<float>&);
 template void LstmForward<double>(const LstmShape&, const LstmForwardArgs<double>&);
