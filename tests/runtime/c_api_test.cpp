@@ -1,10 +1,13 @@
 // The C ABI: loading from file and memory, error codes and messages for bad files and
 // bad calls, results equal to the C++ layer, one handle hammered from several threads.
+#include <cstring>
+#include <string>
 #include <thread>
 
 #include <gtest/gtest.h>
 
 #include "handpose_runtime.h"
+#include "synthetic_grasp_model.hpp"
 #include "synthetic_model.hpp"
 #include "testing/testing.hpp"
 
@@ -101,6 +104,61 @@ TEST(CApi, OneHandleFromManyThreadsIsSerialised) {
   EXPECT_EQ(failures.load(), 0);
   hp_estimator_free(est);
   hp_model_free(model);
+}
+
+// hp_model_grasp_template gives back exactly what the file stores for one class; every
+// refusal is HP_ERR_ARGUMENT with a message naming the problem and leaves the buffer alone.
+TEST(CApi, GraspTemplateIsTheStoredPoseOfOneClass) {
+  testing::TempDir dir;
+  GraspModelData data = test::MakeGraspModel(21, 3, 6, 1, 4, true, true);
+  // More DOFs than classes, values without short binary forms: a transposed or rounded
+  // read cannot pass.
+  const double written[3][4] = {{-2.75, 1.0 / 3.0, 0.125, 2e-7}, {3.1, -0.6180339887498949, 1.4142135623730951, -9.5},
+                                {0.0, 2.718281828459045, -1.0 / 7.0, 42.25}};
+  data.template_dof_names = {"root_rz", "index_mcp_ry", "thumb_cmc_ry", "little_pip_ry"};
+  data.template_wraps = {1, 0, 0, 0};
+  data.templates.resize(4, 3);
+  for (int c = 0; c < 3; ++c)
+    for (int d = 0; d < 4; ++d) data.templates(d, c) = written[c][d];
+  WriteRuntimeFile((dir / "grasp.hprt").string(), data.ToFile());
+  hp_model* grasp = nullptr;
+  ASSERT_EQ(hp_model_load((dir / "grasp.hprt").c_str(), &grasp), HP_OK) << hp_last_error();
+  ASSERT_EQ(hp_model_num_dofs(grasp), 4);
+  ASSERT_EQ(hp_model_num_classes(grasp), 3);
+  for (int c = 0; c < 3; ++c) {
+    double pose[5] = {-1, -1, -1, -1, 77.0};
+    ASSERT_EQ(hp_model_grasp_template(grasp, c, pose, 5), HP_OK) << hp_last_error();
+    EXPECT_STREQ(hp_last_error(), "");
+    for (int d = 0; d < 4; ++d) EXPECT_EQ(std::memcmp(&pose[d], &written[c][d], sizeof(double)), 0) << c << " " << d;
+    EXPECT_EQ(pose[4], 77.0) << "wrote past hp_model_num_dofs()";
+  }
+
+  auto refused = [](hp_status s, const char* needle) {
+    EXPECT_EQ(s, HP_ERR_ARGUMENT) << needle;
+    EXPECT_NE(std::string(hp_last_error()).find(needle), std::string::npos) << hp_last_error();
+  };
+  double pose[4] = {5, 5, 5, 5};
+  refused(hp_model_grasp_template(nullptr, 0, pose, 4), "null model");
+  refused(hp_model_grasp_template(grasp, 0, nullptr, 4), "null pose buffer");
+  refused(hp_model_grasp_template(grasp, -1, pose, 4), "class index -1 outside 0..2");
+  refused(hp_model_grasp_template(grasp, 3, pose, 4), "class index 3 outside 0..2");
+  refused(hp_model_grasp_template(grasp, 1, pose, 3), "holds 3 values, expected 4");
+  for (double v : pose) EXPECT_EQ(v, 5.0) << "a refused call wrote the buffer";
+
+  GraspModelData plain = test::MakeGraspModel(21);
+  ASSERT_EQ(plain.templates.size(), 0);
+  const auto plain_bytes = Serialize(plain.ToFile());
+  hp_model* no_templates = nullptr;
+  ASSERT_EQ(hp_model_load_memory(plain_bytes.data(), plain_bytes.size(), &no_templates), HP_OK);
+  refused(hp_model_grasp_template(no_templates, 0, pose, 4), "no grasp pose templates");
+  const auto est_bytes = Serialize(test::MakeModel(4, 50).ToFile());
+  hp_model* est = nullptr;
+  ASSERT_EQ(hp_model_load_memory(est_bytes.data(), est_bytes.size(), &est), HP_OK);
+  refused(hp_model_grasp_template(est, 0, pose, 4), "got an estimation model");
+  for (double v : pose) EXPECT_EQ(v, 5.0);
+  hp_model_free(est);
+  hp_model_free(no_templates);
+  hp_model_free(grasp);
 }
 
 }  // namespace

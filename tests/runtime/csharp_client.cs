@@ -4,6 +4,8 @@
 //                                 per frame out: status, frame info, the pose (f64)
 //   predict MODEL MODE SAMPLES OUT  binary samples in (int32 n, n x f32; n = -1: reset),
 //                                 per frame out: status, likelihoods (f32), grasp pose (f64)
+//   templates MODEL OUT           int32 dofs, int32 classes, per class its grasp template (f64) through
+//                                 the Span overload, then through the allocating one
 //   errors EST GRASP DIR          bad input; one line per case: name, exception type, status, message
 //   alloc EST FRAMES GRASP        managed bytes allocated over 10,000 frames after warm-up
 //   header HEADER                 every hp_* function of the header has a P/Invoke with as many parameters
@@ -27,12 +29,13 @@ static class Client
             {
                 case "estimate": return Estimate(args[1], args[2], args[3]);
                 case "predict": return Predict(args[1], args[2], args[3], args[4]);
+                case "templates": return Templates(args[1], args[2]);
                 case "errors": return Errors(args[1], args[2], args[3]);
                 case "alloc": return Alloc(args[1], args[2], args[3]);
                 case "header": return Header(args[1]);
                 case "rig": return Rig();
                 default:
-                    Console.Error.WriteLine("usage: csharp_client estimate|predict|errors|alloc|header|rig ...");
+                    Console.Error.WriteLine("usage: csharp_client estimate|predict|templates|errors|alloc|header|rig ...");
                     return 2;
             }
         }
@@ -137,6 +140,29 @@ static class Client
         return 0;
     }
 
+    static int Templates(string modelPath, string outPath)
+    {
+        using (var model = Model.Load(modelPath))
+        using (var w = new BinaryWriter(File.Create(outPath)))
+        {
+            w.Write(model.NumDofs);
+            w.Write(model.NumClasses);
+            // One more slot than needed, poisoned: a write past NumDofs would show.
+            var pose = new double[model.NumDofs + 1];
+            for (int c = 0; c < model.NumClasses; ++c)
+            {
+                pose[model.NumDofs] = -12345.0;
+                model.GraspTemplate(c, pose);
+                if (pose[model.NumDofs] != -12345.0) throw new Exception("GraspTemplate wrote past NumDofs");
+                for (int d = 0; d < model.NumDofs; ++d) w.Write(pose[d]);
+                double[] allocated = model.GraspTemplate(c);
+                if (allocated.Length != model.NumDofs) throw new Exception("GraspTemplate(int) length " + allocated.Length);
+                foreach (double v in allocated) w.Write(v);
+            }
+        }
+        return 0;
+    }
+
     static void Case(string name, Action action)
     {
         string line;
@@ -196,6 +222,14 @@ static class Client
         nan[1] = float.NaN;
         Case("predict_nan", () => p.Update(nan, like));
         Case("predict_short_likelihoods", () => p.Update(sample, new float[1]));
+        var gtpl = new double[grasp.NumDofs];
+        Case("template_negative_class", () => grasp.GraspTemplate(-1, gtpl));
+        Case("template_class_past_end", () => grasp.GraspTemplate(grasp.NumClasses, gtpl));
+        Case("template_short_buffer", () => grasp.GraspTemplate(0, new double[grasp.NumDofs - 1]));
+        Case("template_empty_buffer", () => grasp.GraspTemplate(0, Span<double>.Empty));
+        Case("template_estimation_model", () => est.GraspTemplate(0));
+        using (var plain = Model.Load(Path.Combine(dir, "plain.hprt")))
+            Case("template_no_templates", () => plain.GraspTemplate(0));
 
         // Dispose from another thread while this one streams: the call in progress finishes,
         // later calls throw ObjectDisposedException; never a crash or a use of freed memory.
@@ -243,6 +277,7 @@ static class Client
         Case("model_after_dispose", () => est.CreateEstimator());
         e2.Dispose();
         grasp.Dispose();
+        Case("template_after_dispose", () => grasp.GraspTemplate(0, gtpl));
         Console.WriteLine("layout\t" + Marshal.SizeOf(typeof(Contact)) + "\t" + Marshal.SizeOf(typeof(FrameInfo)));
         return 0;
     }

@@ -411,6 +411,11 @@ TEST(CSharpClient, BadInputGivesTheRuntimesErrorAsAManagedException) {
   // The exported estimation model and a VR grasp model with templates, as files.
   const auto grasp = VrModel();
   WriteRuntimeFile((dir / "vr.hprt").string(), grasp.ToFile());
+  GraspModelData plain = VrModel();
+  plain.template_dof_names.clear();
+  plain.template_wraps.clear();
+  plain.templates.resize(0, 0);
+  WriteRuntimeFile((dir / "plain.hprt").string(), plain.ToFile());
   const Exported& e = GetExported();
   if (!e.skip.empty()) GTEST_SKIP() << e.skip;
   const fs::path est = e.model;
@@ -496,6 +501,20 @@ TEST(CSharpClient, BadInputGivesTheRuntimesErrorAsAManagedException) {
   want["predict_wrong_channels"] = FromC(hp_predictor_update(p, longer.data(), 28, like.data(), 3));
   want["predict_nan"] = FromC(hp_predictor_update(p, nan_sample.data(), 27, like.data(), 3));
   want["predict_short_likelihoods"] = FromC(hp_predictor_update(p, sample.data(), 27, like.data(), 1));
+  double gt[3];
+  want["template_negative_class"] = FromC(hp_model_grasp_template(g, -1, gt, 3));
+  want["template_class_past_end"] = FromC(hp_model_grasp_template(g, 3, gt, 3));
+  want["template_short_buffer"] = FromC(hp_model_grasp_template(g, 0, gt, 2));
+  want["template_empty_buffer"] = FromC(hp_model_grasp_template(g, 0, nullptr, 0));
+  want["template_estimation_model"] = FromC(hp_model_grasp_template(m, 0, pose.data(), 48));
+  {
+    hp_model* no_templates = nullptr;
+    ASSERT_EQ(hp_model_load((dir / "plain.hprt").c_str(), &no_templates), HP_OK) << hp_last_error();
+    ASSERT_EQ(hp_model_num_dofs(no_templates), 0);
+    want["template_no_templates"] = FromC(hp_model_grasp_template(no_templates, 0, nullptr, 0));
+    hp_model_free(no_templates);
+  }
+  want["template_after_dispose"] = {"ObjectDisposedException", 0, "Handpose.Runtime.Model"};
   want["estimator_after_dispose"] = {"ObjectDisposedException", 0, "Handpose.Runtime.Estimator"};
   want["estimator_reset_after_dispose"] = {"ObjectDisposedException", 0, "Handpose.Runtime.Estimator"};
   want["predictor_after_dispose"] = {"ObjectDisposedException", 0, "Handpose.Runtime.Predictor"};
@@ -536,6 +555,41 @@ TEST(CSharpClient, BadInputGivesTheRuntimesErrorAsAManagedException) {
   EXPECT_NE(want["load_empty_bytes"].status, HP_ERR_ARGUMENT);
   EXPECT_EQ(want["load_corrupted"].status, HP_ERR_CHECKSUM);
   EXPECT_EQ(want["update_six_contacts"].status, HP_ERR_INPUT);
+  for (const char* c : {"template_negative_class", "template_class_past_end", "template_short_buffer",
+                        "template_empty_buffer", "template_estimation_model", "template_no_templates"})
+    EXPECT_EQ(want[c].status, HP_ERR_ARGUMENT) << c;
+  EXPECT_NE(want["template_no_templates"].message.find("no grasp pose templates"), std::string::npos);
+  EXPECT_NE(want["template_empty_buffer"].message.find("null pose buffer"), std::string::npos);
+}
+
+// Model.GraspTemplate (both overloads) gives each class's stored template bit for bit: the
+// values the test put into the model, not a recomputation through the same C ABI.
+TEST(CSharpClient, GraspTemplatesAreTheStoredPoses) {
+  HANDPOSE_REQUIRE_MONO();
+  testing::TempDir dir;
+  GraspModelData data = VrModel();
+  const double written[3][3] = {{2.9, -1.0 / 3.0, 0.0625}, {-3.05, 1.2345678901234567, 7e-9}, {0.5, -0.75, 1.0 / 11.0}};
+  for (int c = 0; c < 3; ++c)
+    for (int d = 0; d < 3; ++d) data.templates(d, c) = written[c][d];
+  WriteRuntimeFile((dir / "vr.hprt").string(), data.ToFile());
+  const auto r = RunClient({"templates", (dir / "vr.hprt").string(), (dir / "out.bin").string()});
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  Reader in(dir / "out.bin");
+  ASSERT_EQ(in.Get<std::int32_t>(), 3);
+  ASSERT_EQ(in.Get<std::int32_t>(), 3);
+  int mismatches = 0;
+  for (int c = 0; c < 3; ++c)
+    for (int overload = 0; overload < 2; ++overload)
+      for (int d = 0; d < 3; ++d) {
+        const double v = in.Get<double>();
+        if (std::memcmp(&v, &written[c][d], sizeof(double)) != 0) {
+          ++mismatches;
+          ADD_FAILURE() << "class " << c << " dof " << d << (overload ? " (allocating)" : " (span)") << ": " << v
+                        << " != " << written[c][d];
+        }
+      }
+  EXPECT_TRUE(in.AtEnd());
+  EXPECT_EQ(mismatches, 0);
 }
 
 TEST(CSharpClient, PerFramePathAllocatesNothing) {

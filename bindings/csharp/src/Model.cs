@@ -99,6 +99,30 @@ namespace Handpose.Runtime
             return new Model(handle);
         }
 
+        /// <summary>
+        /// The stored grasp pose template of one class (hp_model_grasp_template): the
+        /// pre-animated hand pose of that grasp (thesis §8), <see cref="NumDofs"/> values in the
+        /// order of <see cref="DofNames"/>. Allocates nothing.
+        /// </summary>
+        /// <exception cref="HandposeArgumentException">an estimation model, a model without templates,
+        /// a class index outside 0..NumClasses-1, or a buffer shorter than NumDofs (pose untouched)</exception>
+        /// <exception cref="ObjectDisposedException">the model was disposed</exception>
+        public unsafe void GraspTemplate(int classIndex, Span<double> pose)
+        {
+            ThrowIfDisposed();
+            Status status;
+            fixed (double* p = pose) status = NativeMethods.hp_model_grasp_template(Handle, classIndex, p, pose.Length);
+            HandposeException.Check(status);
+        }
+
+        /// <summary>The grasp pose template of one class in a new array (allocates; see the Span overload).</summary>
+        public double[] GraspTemplate(int classIndex)
+        {
+            var pose = new double[NumDofs];
+            GraspTemplate(classIndex, pose);
+            return pose;
+        }
+
         /// <summary>A streaming estimator over this model (estimation models only).</summary>
         public Estimator CreateEstimator() { return new Estimator(this); }
 

@@ -44,6 +44,8 @@ namespace Handpose.Runtime
         internal static extern IntPtr hp_model_channel_name(ModelHandle model, int index);
         [DllImport(Library, CallingConvention = CallingConvention.Cdecl)]
         internal static extern int hp_model_sequence_length(ModelHandle model);
+        [DllImport(Library, CallingConvention = CallingConvention.Cdecl)]
+        internal static extern Status hp_model_grasp_template(ModelHandle model, int classIndex, double* pose, int poseCapacity);
 
         [DllImport(Library, CallingConvention = CallingConvention.Cdecl)]
         internal static extern Status hp_estimator_create(ModelHandle model, out EstimatorHandle estimator);

@@ -86,6 +86,11 @@ HP_API const char* hp_model_class_name(const hp_model* model, int index);
 HP_API int hp_model_num_channels(const hp_model* model);
 HP_API const char* hp_model_channel_name(const hp_model* model, int index);
 HP_API int hp_model_sequence_length(const hp_model* model);
+/* The stored grasp pose template of class class_index (§8: the pre-animated hand pose of a
+ * grasp), hp_model_num_dofs() values in the order of hp_model_dof_name. HP_ERR_ARGUMENT for a
+ * NULL model or pose, an estimation model, a model exported without templates, a class index
+ * outside 0..hp_model_num_classes()-1 or a short buffer (pose then untouched). */
+HP_API hp_status hp_model_grasp_template(const hp_model* model, int class_index, double* pose, int pose_capacity);
 
 HP_API hp_status hp_estimator_create(const hp_model* model, hp_estimator** out);
 HP_API void hp_estimator_free(hp_estimator* estimator);

@@ -203,6 +203,33 @@ HP_API int hp_model_sequence_length(const hp_model* model) {
   return model != nullptr && model->grasp ? model->grasp->data().sequence_length : -1;
 }
 
+HP_API hp_status hp_model_grasp_template(const hp_model* model, int class_index, double* pose, int pose_capacity) {
+  // Checked before the buffer, so that an empty buffer sized from hp_model_num_dofs() == 0 is
+  // told that the model has no templates rather than that the pointer is NULL.
+  if (model == nullptr) return SetError(HP_ERR_ARGUMENT, "hp_model_grasp_template: null model");
+  if (!model->grasp)
+    return SetError(HP_ERR_ARGUMENT, "hp_model_grasp_template: expected a grasp-prediction model, got an estimation model");
+  const auto& templates = model->grasp->data().templates;
+  if (templates.size() == 0)
+    return SetError(HP_ERR_ARGUMENT,
+                    "hp_model_grasp_template: the model has no grasp pose templates (export with --grasp-templates)");
+  char msg[160];
+  const auto classes = static_cast<int>(templates.cols());
+  if (class_index < 0 || class_index >= classes) {
+    std::snprintf(msg, sizeof(msg), "hp_model_grasp_template: class index %d outside 0..%d", class_index, classes - 1);
+    return SetError(HP_ERR_ARGUMENT, msg);
+  }
+  if (pose == nullptr) return SetError(HP_ERR_ARGUMENT, "hp_model_grasp_template: null pose buffer");
+  const auto dofs = static_cast<int>(templates.rows());
+  if (pose_capacity < dofs) {
+    std::snprintf(msg, sizeof(msg), "hp_model_grasp_template: pose buffer holds %d values, expected %d", pose_capacity,
+                  dofs);
+    return SetError(HP_ERR_ARGUMENT, msg);
+  }
+  for (int d = 0; d < dofs; ++d) pose[d] = templates(d, class_index);
+  return Ok();
+}
+
 HP_API hp_status hp_predictor_create(const hp_model* model, int mode, hp_predictor** out) {
   if (model == nullptr || out == nullptr) return SetError(HP_ERR_ARGUMENT, "hp_predictor_create: null argument");
   *out = nullptr;

@@ -10,9 +10,11 @@ namespace Handpose.Runtime.Unity
     /// Each frame, reads the tracked hand points (wrist, palm, the palm normal, five
     /// fingertips) and the gaze point relative to <see cref="head"/>, streams them through the
     /// grasp network, and exposes <see cref="Likelihoods"/> (class 0 = idle) and
-    /// <see cref="MostLikely"/>. With a model exported with --grasp-templates and a
-    /// <see cref="mapping"/>, the grasp pose (the templates blended by the likelihoods, which
-    /// is the most likely grasp's template when one class dominates) is applied to the rig.
+    /// <see cref="MostLikely"/>. With a model exported with --grasp-templates it also exposes
+    /// the most likely grasp's stored template (<see cref="MostLikelyTemplate"/>, the
+    /// pre-animated hand pose the thesis's VR app chooses, §8) and the templates blended by the
+    /// likelihoods (<see cref="GraspPose"/>, which moves smoothly between grasps); with a
+    /// <see cref="mapping"/>, one of them (<see cref="poseMostLikelyTemplate"/>) is applied to the rig.
     /// </summary>
     public sealed class GraspPredictor : MonoBehaviour
     {
@@ -33,12 +35,16 @@ namespace Handpose.Runtime.Unity
         [Header("Optional: pose the predicted grasp")]
         public HandRigMapping mapping;
         public Transform rigRoot;
+        [Tooltip("Pose the rig with the most likely grasp's template (snaps between grasps) instead of the blended pose")]
+        public bool poseMostLikelyTemplate;
 
         public float[] Likelihoods { get; private set; }
         public int MostLikely { get; private set; }
         public string MostLikelyName { get { return loaded.ClassNames[MostLikely]; } }
         /// <summary>The grasp pose (template DOFs of the model), or null without templates.</summary>
         public double[] GraspPose { get; private set; }
+        /// <summary>The stored template of the most likely grasp (same DOFs as <see cref="GraspPose"/>), or null without templates.</summary>
+        public double[] MostLikelyTemplate { get; private set; }
 
         private Model loaded;
         private Predictor predictor;
@@ -57,7 +63,11 @@ namespace Handpose.Runtime.Unity
             layout = VrLayout.FromChannels(loaded.ChannelNames);
             sample = new float[loaded.NumChannels];
             Likelihoods = new float[loaded.NumClasses];
-            if (loaded.NumDofs > 0) GraspPose = new double[loaded.NumDofs];
+            if (loaded.NumDofs > 0)
+            {
+                GraspPose = new double[loaded.NumDofs];
+                MostLikelyTemplate = new double[loaded.NumDofs];
+            }
             if (mapping != null && GraspPose != null)
             {
                 rig = mapping.CreateRig(loaded.DofNames);
@@ -90,9 +100,10 @@ namespace Handpose.Runtime.Unity
             MostLikely = Predictor.MostLikely(Likelihoods);
             if (GraspPose == null) return;
             predictor.GraspPose(GraspPose);
+            loaded.GraspTemplate(MostLikely, MostLikelyTemplate);
             if (rig == null) return;
             Vec3 root;
-            rig.Apply(GraspPose, rotations, out root);
+            rig.Apply(poseMostLikelyTemplate ? MostLikelyTemplate : GraspPose, rotations, out root);
             UnityConversions.Apply(rig, bones, bind, rotations, root, rigRoot);
         }
 
