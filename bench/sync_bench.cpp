@@ -6,7 +6,7 @@
 
 #include <cstdlib>
 
-#include "handpose/io/mocap.hpp"
+#include "handpose/mocap/mocap.hpp"
 #include "handpose/sync/session_sync.hpp"
 #include "sim_session.hpp"
 

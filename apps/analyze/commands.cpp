@@ -17,6 +17,7 @@
 #include "handpose/report/figure.hpp"
 #include "handpose/report/stats.hpp"
 #include "handpose/report/table.hpp"
+#include "handpose/io/formats.hpp"
 
 namespace handpose::analyze {
 namespace fs = std::filesystem;
@@ -171,7 +172,7 @@ void RunHeatmaps(const HeatConfig& c, RunContext& ctx) {
   o.mean_frames = c.frames;
   const auto maps = gaze::AccumulateHeatmaps(recs, recs.front().descriptor.class_names, o);
   const fs::path out(c.out);
-  io::H5Writer h5(out / "heatmaps.h5", "handpose.gaze_heatmaps", 1);
+  io::H5Writer h5(out / "heatmaps.h5", io::kGazeHeatmapsFormat, io::kGazeHeatmapsVersion);
   h5.WriteStrings("classes/names", recs.front().descriptor.class_names);
   nlohmann::json per = nlohmann::json::object();
   for (const auto& m : maps) {
@@ -217,8 +218,8 @@ void RunPrepare(const PrepConfig& c, RunContext& ctx) {
   o.crop_fraction = c.crop_fraction;
   o.segmenter = c.segmenter;
   o.min_confidence = c.min_confidence;
-  if (c.resampling == "mean") o.resampling = io::FrameResampling::kIntervalMean;
-  else if (c.resampling == "nearest") o.resampling = io::FrameResampling::kNearestValid;
+  if (c.resampling == "mean") o.resampling = gaze::FrameResampling::kIntervalMean;
+  else if (c.resampling == "nearest") o.resampling = gaze::FrameResampling::kNearestValid;
   else throw UsageError("--resampling: expected mean or nearest, got '" + c.resampling + "'");
   o.box_hold_frames = c.box_hold;
   o.load.out_of_frame = ParseOutOfFrame(c.gaze_outside);
@@ -295,7 +296,7 @@ std::optional<std::vector<gaze::Image>> TruthMasks(const fs::path& truth_dir, co
                                                     const std::vector<std::int64_t>& frames) {
   const fs::path file = truth_dir / (trial + ".h5");
   if (truth_dir.empty() || !fs::exists(file)) return std::nullopt;
-  const io::H5Reader r(file, "handpose.synth_grasp_truth", 1);
+  const io::H5Reader r(file, io::kSynthGraspTruthFormat, io::kSynthGraspTruthFormatVersion);
   const auto bits = r.ReadArray<std::uint8_t>("frames/hand_mask_bits");
   if (bits.dims.size() != 3) throw InputError::At(file.string(), "frames/hand_mask_bits", "N x H x W/8", "another shape");
   const int width = static_cast<int>(r.ReadAttrInt("frames/hand_mask_bits", "width"));

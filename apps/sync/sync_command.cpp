@@ -1,5 +1,7 @@
 #include "sync_command.hpp"
 
+#include <cstdarg>
+#include <cstdio>
 #include <memory>
 #include <string>
 
@@ -8,6 +10,16 @@
 
 namespace handpose::apps {
 namespace {
+
+// The human-readable summary goes to stderr (stdout carries only the --json object,
+// docs/cli.md); --quiet silences it with the other informational output.
+[[gnu::format(printf, 2, 3)]] void HumanSummary(bool quiet, const char* format, ...) {
+  if (quiet) return;
+  va_list args;
+  va_start(args, format);
+  std::vfprintf(stderr, format, args);
+  va_end(args);
+}
 
 struct Options {
   std::string session;
@@ -52,26 +64,27 @@ void Run(const Options& o, cli::RunContext& ctx) {
   Provenance p = ctx.MakeProvenance();
   for (const auto& f : r.inputs) p.AddInput(f);
   sync::WriteSyncedSession(o.out, d, r, p);
-  std::printf("%s: offset %+.4f s, drift %+.2f ppm (line %+.2f +- %.2f), mismatch minimum %.4f, margin to the "
+  const bool quiet = ctx.common().quiet;
+  HumanSummary(quiet, "%s: offset %+.4f s, drift %+.2f ppm (line %+.2f +- %.2f), mismatch minimum %.4f, margin to the "
               "second-best basin %.4f (at %+.3f s)\n",
               d.name.c_str(), r.clock.offset_s, r.clock.drift_ppm, r.clock.line_drift_ppm, r.clock.drift_se_ppm,
               r.clock.mismatch_min, r.clock.global.margin, r.clock.global.second_offset_s);
   if (r.events.ok)
-    std::printf("%s: from %d touch-down and %d lift-off events (threshold %.2f mm): offset %+.5f +- %.5f s, drift %+.2f "
+    HumanSummary(quiet, "%s: from %d touch-down and %d lift-off events (threshold %.2f mm): offset %+.5f +- %.5f s, drift %+.2f "
                 "+- %.2f ppm%s, residual sigma %.2f ms, begin-end intercepts %+.2f ms\n",
                 d.name.c_str(), r.events.matched_begins, r.events.matched_ends, r.event_threshold_mm, r.events.offset_s,
                 r.events.offset_se_s, r.events.line_drift_ppm, r.events.drift_se_ppm, r.events.drift_fitted ? "" : " (not applied)",
                 r.events.robust_sigma_ms, (r.events.begin_intercept_s - r.events.end_intercept_s) * 1e3);
   if (r.trajectory.ok)
-    std::printf("%s: from the paths of %d moving of %d touch samples (%d clusters): offset %+.5f +- %.5f s, drift %+.2f "
+    HumanSummary(quiet, "%s: from the paths of %d moving of %d touch samples (%d clusters): offset %+.5f +- %.5f s, drift %+.2f "
                 "+- %.2f ppm, residual sigma %.2f mm\n",
                 d.name.c_str(), r.trajectory.moving_samples, r.trajectory.used_samples, r.trajectory.clusters,
                 r.trajectory.offset_s, r.trajectory.offset_se_s, r.trajectory.drift_ppm, r.trajectory.drift_se_ppm,
                 r.trajectory.robust_sigma_mm);
   else if (so.refine_trajectories)
-    std::printf("%s: no trajectory refinement (%s)\n", d.name.c_str(), r.trajectory.reason.c_str());
-  std::printf("%s: final clock from the %s fit\n", d.name.c_str(), r.clock_source.c_str());
-  std::printf("%s: %zu frames written (%d outside the mocap, %d next to invalid mocap frames, %d outside the trials), "
+    HumanSummary(quiet, "%s: no trajectory refinement (%s)\n", d.name.c_str(), r.trajectory.reason.c_str());
+  HumanSummary(quiet, "%s: final clock from the %s fit\n", d.name.c_str(), r.clock_source.c_str());
+  HumanSummary(quiet, "%s: %zu frames written (%d outside the mocap, %d next to invalid mocap frames, %d outside the trials), "
               "%zu trials (%s), label agreement %.4f, tablet %s\n",
               d.name.c_str(), r.time_s.size(), r.frames_outside, r.frames_dropped_invalid, r.frames_outside_trials,
               r.trials.names.size(), r.trials.source.c_str(), r.labels.agreement, r.tablet_source.c_str());

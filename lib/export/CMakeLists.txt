@@ -7,5 +7,5 @@ find_package(ONNX REQUIRED CONFIG GLOBAL)
 find_package(Torch REQUIRED)
 handpose_add_library(export
   SOURCES ${export_sources}
-  DEPS handpose::core handpose::io handpose::estimation handpose::prediction handpose::runtime Eigen3::Eigen
+  DEPS handpose::core handpose::touch handpose::estimation handpose::prediction handpose::runtime Eigen3::Eigen
   PRIVATE_DEPS fmt::fmt onnx onnx_proto PkgConfig::TOMLPP ${TORCH_LIBRARIES})

@@ -8,6 +8,6 @@ if(NOT gaze_sources)
 endif()
 handpose_add_library(gaze
   SOURCES ${gaze_sources}
-  DEPS handpose::core handpose::io handpose::report Eigen3::Eigen
+  DEPS handpose::core handpose::io handpose::mocap handpose::eyetracking Eigen3::Eigen
   PRIVATE_DEPS fmt::fmt opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio opencv_ml opencv_dnn
                PkgConfig::TOMLPP)

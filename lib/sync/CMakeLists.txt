@@ -6,7 +6,5 @@ if(NOT sync_sources)
 endif()
 handpose_add_library(sync
   SOURCES ${sync_sources}
-  DEPS handpose::core handpose::kinematics handpose::io Eigen3::Eigen
+  DEPS handpose::core handpose::kinematics handpose::io handpose::mocap handpose::touch Eigen3::Eigen
   PRIVATE_DEPS Ceres::ceres fmt::fmt PkgConfig::TOMLPP)
-# Hand-model names in session descriptors resolve against the source tree's configs/hand.
-target_compile_definitions(handpose_sync PRIVATE HANDPOSE_CONFIG_DIR="${PROJECT_SOURCE_DIR}/configs")

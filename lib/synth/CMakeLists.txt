@@ -6,8 +6,5 @@ if(NOT synth_sources)
 endif()
 handpose_add_library(synth
   SOURCES ${synth_sources}
-  DEPS handpose::core handpose::kinematics handpose::io Eigen3::Eigen
+  DEPS handpose::core handpose::kinematics handpose::io handpose::mocap handpose::touch handpose::eyetracking Eigen3::Eigen
   PRIVATE_DEPS fmt::fmt opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio PkgConfig::TOMLPP)
-# The apps of this build find the default skeleton in the source tree.
-target_compile_definitions(handpose_synth PRIVATE HANDPOSE_HAND_CONFIG_DIR="${PROJECT_SOURCE_DIR}/configs/hand"
-  HANDPOSE_SYNTH_CONFIG_DIR="${PROJECT_SOURCE_DIR}/configs/synth")

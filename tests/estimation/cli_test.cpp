@@ -147,7 +147,14 @@ TEST_F(Cli, CrossvalWritesTheReport) {
   const std::string md = testing::ReadText(dir + "/report.md");
   EXPECT_NE(md.find("Table 4.1a"), std::string::npos);
   EXPECT_NE(md.find("2.3664"), std::string::npos);  // the thesis's quadratic distance, side by side
-  EXPECT_NE(md.find("REPRODUCED"), std::string::npos);
+  // Each finding's verdict in report.md is the one results.json records (a search for the
+  // word alone would also match "NOT REPRODUCED").
+  ASSERT_FALSE(j["findings"].empty());
+  for (const auto& f : j["findings"]) {
+    const std::string verdict = f["reproduced"].is_null() ? "NOT EVALUATED" : f["reproduced"].get<bool>() ? "REPRODUCED" : "NOT REPRODUCED";
+    const std::string line = "- **" + verdict + "** — " + f["finding"].get<std::string>();
+    EXPECT_NE(md.find(line), std::string::npos) << line;
+  }
   EXPECT_NE(md.find("### Quadratic vs linear encoding"), std::string::npos);
   // Every number of fingers without a test frame is named, not left as a silent blank.
   for (int k = 2; k <= 5; ++k) {

@@ -44,7 +44,7 @@ TEST_F(CrossvalCli, UsageErrors) {
   EXPECT_EQ(r.exit_code, 2) << r.err;
   EXPECT_NE(r.err.find("unknown split 'objects'"), std::string::npos) << r.err;
   r = RunApp("handpose-crossval", {"grasp", "--data", P("missing"), "--split", "subject", "--networks", "centroid", "--report", P("r")});
-  EXPECT_TRUE(r.exit_code == 1 || r.exit_code == 2) << r.exit_code;
+  EXPECT_EQ(r.exit_code, 2) << r.err;  // a path option that names nothing is a usage error (docs/cli.md)
   EXPECT_NE(r.err.find("missing"), std::string::npos) << r.err;
   r = RunApp("handpose-crossval", {"grasp", "--data", P("samples.h5"), "--split", "subject", "--networks", "centroid,nope", "--report", P("r")});
   EXPECT_EQ(r.exit_code, 2) << r.err;

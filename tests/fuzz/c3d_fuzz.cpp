@@ -1,6 +1,6 @@
 // libFuzzer target: handpose::io::ReadC3d (contract: fuzz_target.hpp).
 #include "fuzz_target.hpp"
-#include "handpose/io/c3d.hpp"
+#include "handpose/mocap/c3d.hpp"
 
 HANDPOSE_FUZZ_TARGET(c3d) {
   const auto path = handpose::fuzz::WriteInput(data, size, "input.c3d");

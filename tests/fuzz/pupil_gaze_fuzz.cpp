@@ -1,6 +1,6 @@
 // libFuzzer target: handpose::io::ReadPupilGazeCsv (gaze_positions.csv) (contract: fuzz_target.hpp).
 #include "fuzz_target.hpp"
-#include "handpose/io/gaze.hpp"
+#include "handpose/eyetracking/gaze.hpp"
 
 HANDPOSE_FUZZ_TARGET(pupil_gaze) {
   const auto path = handpose::fuzz::WriteInput(data, size, "gaze_positions.csv");

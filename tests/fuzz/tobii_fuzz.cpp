@@ -1,6 +1,6 @@
 // libFuzzer target: handpose::io::ReadTobiiLivedata (livedata.json, plain or gzip) (contract: fuzz_target.hpp).
 #include "fuzz_target.hpp"
-#include "handpose/io/gaze.hpp"
+#include "handpose/eyetracking/gaze.hpp"
 
 HANDPOSE_FUZZ_TARGET(tobii) {
   const auto path = handpose::fuzz::WriteInput(data, size, "livedata.json");

@@ -1,6 +1,6 @@
 // libFuzzer target: handpose::io::ReadViconCsv (contract: fuzz_target.hpp).
 #include "fuzz_target.hpp"
-#include "handpose/io/vicon_csv.hpp"
+#include "handpose/mocap/vicon_csv.hpp"
 
 HANDPOSE_FUZZ_TARGET(vicon_csv) {
   const auto path = handpose::fuzz::WriteInput(data, size, "input.csv");

@@ -8,7 +8,7 @@
 
 #include "handpose/core/provenance.hpp"
 #include "handpose/gaze/analysis.hpp"
-#include "handpose/io/gaze.hpp"
+#include "handpose/eyetracking/gaze.hpp"
 #include "handpose/io/h5_file.hpp"
 #include "handpose/synth/grasp.hpp"
 #include "testing/testing.hpp"

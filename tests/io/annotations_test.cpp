@@ -13,15 +13,7 @@ namespace fs = std::filesystem;
 
 template <typename F>
 void ExpectInputError(F&& f, const fs::path& file, const std::string& n1, const std::string& n2) {
-  try {
-    f();
-    FAIL() << "expected InputError";
-  } catch (const InputError& e) {
-    const std::string w = e.what();
-    EXPECT_NE(w.find(file.string()), std::string::npos) << w;
-    EXPECT_NE(w.find(n1), std::string::npos) << w;
-    EXPECT_NE(w.find(n2), std::string::npos) << w;
-  }
+  testing::ExpectInputError(std::forward<F>(f), {file.string(), n1, n2});
 }
 
 TEST(GraspAnnotations, SecondsWithNamesAndIds) {

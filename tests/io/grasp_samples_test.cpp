@@ -136,12 +136,7 @@ TEST(GraspSamples, SelectTrialsKeepsWholeTrialsAndNameTables) {
 }
 
 void ExpectInputError(const GraspSamples& s, const std::string& part) {
-  try {
-    ValidateGraspSamples(s);
-    FAIL() << "no error, expected one mentioning " << part;
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find(part), std::string::npos) << e.what();
-  }
+  testing::ExpectInputError([&] { ValidateGraspSamples(s); }, {part});
 }
 
 TEST(GraspSamples, RejectsInconsistentData) {

@@ -9,7 +9,7 @@
 #include "handpose/core/error.hpp"
 #include "handpose/core/rng.hpp"
 #include "handpose/io/h5_file.hpp"
-#include "handpose/io/h5_formats.hpp"
+#include "handpose/io/formats.hpp"
 #include "testing/testing.hpp"
 
 namespace handpose::io {

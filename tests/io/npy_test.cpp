@@ -6,7 +6,7 @@
 #include <sstream>
 
 #include "handpose/core/error.hpp"
-#include "handpose/io/gaze.hpp"
+#include "handpose/eyetracking/gaze.hpp"
 #include "testing/testing.hpp"
 
 namespace handpose::io {

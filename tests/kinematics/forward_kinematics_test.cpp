@@ -14,36 +14,12 @@
 
 #include <gtest/gtest.h>
 
+#include "testing/counting_allocator.hpp"
+
 #include "handpose/core/error.hpp"
 #include "handpose/core/rng.hpp"
 #include "handpose/kinematics/internal/fast_sincos.hpp"
 #include "testing/testing.hpp"
-
-// Counts heap allocations so the test can prove the hot path makes none.
-namespace {
-std::atomic<long> g_allocations{0};
-}
-void* operator new(std::size_t size) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t size) { return operator new(size); }
-void* operator new(std::size_t size, std::align_val_t align) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  const std::size_t a = static_cast<std::size_t>(align);
-  if (void* p = std::aligned_alloc(a, (size + a - 1) / a * a)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t size, std::align_val_t align) { return operator new(size, align); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
-void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
 
 namespace handpose::kinematics {
 namespace {
@@ -293,18 +269,18 @@ TEST(ForwardKinematics, NoHeapAllocationPerCall) {
   Eigen::Matrix<double, 15, Eigen::Dynamic> tip_jacobian(15, model.num_dofs());
   Eigen::MatrixXd marker_jacobian(3 * model.num_markers(), model.num_dofs());
   Eigen::Matrix3Xd point_jacobian(3, model.num_dofs());
-  const long before = g_allocations.load();
+  const long before = ::handpose::testing::AllocationCount();
   for (int i = 0; i < 10; ++i) {
     ForwardKinematics(model, q, &data);
     FingertipJacobian(model, data, &tip_jacobian);
     MarkerJacobian(model, data, &marker_jacobian);
     PointJacobian(model, data, 3, data.joint_world[3].translation(), point_jacobian);
   }
-  EXPECT_EQ(g_allocations.load() - before, 0);
+  EXPECT_EQ(::handpose::testing::AllocationCount() - before, 0);
   // The counter works: building a workspace allocates.
-  const long before_build = g_allocations.load();
+  const long before_build = ::handpose::testing::AllocationCount();
   { HandModelData other(model); }
-  EXPECT_GT(g_allocations.load() - before_build, 0);
+  EXPECT_GT(::handpose::testing::AllocationCount() - before_build, 0);
 }
 
 TEST(FastSinCos, MatchesStandardLibrary) {

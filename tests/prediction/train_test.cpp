@@ -228,12 +228,7 @@ TEST(Train, FrozenSmallBackboneCachesItsFeatures) {
 
 template <typename E>
 void ExpectError(const std::function<void()>& f, const std::string& part) {
-  try {
-    f();
-    FAIL() << "no error; expected one mentioning " << part;
-  } catch (const E& e) {
-    EXPECT_NE(std::string(e.what()).find(part), std::string::npos) << e.what();
-  }
+  testing::ExpectError<E>(f, {part});
 }
 
 TEST(Train, BadInputsGiveClearErrors) {

@@ -1,4 +1,4 @@
-handpose_glob_tests(runtime DEPS handpose::runtime handpose::io)
+handpose_glob_tests(runtime DEPS handpose::runtime handpose::io handpose::touch)
 # A real C client of the shared library, compiled as C.
 add_executable(runtime_c_client c_client.c)
 set_target_properties(runtime_c_client PROPERTIES LINKER_LANGUAGE C C_STANDARD 99 C_STANDARD_REQUIRED ON
@@ -22,3 +22,6 @@ if(TARGET test_runtime)
     HANDPOSE_C_PREDICT_CLIENT="$<TARGET_FILE:runtime_c_predict_client>")
 endif()
 include(${CMAKE_CURRENT_LIST_DIR}/csharp.cmake)
+if(TARGET test_runtime)  # no_allocation_test.cpp counts heap allocations
+  target_sources(test_runtime PRIVATE ${PROJECT_SOURCE_DIR}/tests/testing/counting_allocator.cpp)
+endif()

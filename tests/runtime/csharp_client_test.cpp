@@ -316,7 +316,7 @@ TEST(CSharpClient, PredictsLikeTheCxxRuntimeOnAnExportedVrNetwork) {
   ASSERT_GE(parts.size(), 4u);
   std::sort(parts.begin(), parts.end(), [](const auto& a, const auto& b) { return a.trial_names < b.trial_names; });
   // handpose-train needs every class it is told about: the classes of these few recordings.
-  const io::GraspSamples all = eval::DropRareClasses(eval::ConcatenateSamples(parts), 1);
+  const io::GraspSamples all = eval::DropRareClasses(io::Concatenate(parts), 1);
   ASSERT_TRUE(all.has_vr());
   io::WriteGraspSamples(dir / "vr.h5", all);
   run("handpose-train", {"--data", (dir / "vr.h5").string(), "--network", "vr-combined", "--out", (dir / "model").string(),

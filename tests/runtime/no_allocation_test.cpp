@@ -7,49 +7,22 @@
 
 #include <gtest/gtest.h>
 
+#include "testing/counting_allocator.hpp"
+
 #include "handpose/runtime/streaming_predictor.hpp"
 #include "handpose_runtime.h"
 #include "synthetic_grasp_model.hpp"
 #include "synthetic_model.hpp"
 
-// GCC 12 pairs inlined sized deletes with malloc and warns; the pairing here is ours on purpose.
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-
-namespace {
-std::atomic<long> g_allocations{0};
-}
-
-void* operator new(std::size_t size) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t size) { return operator new(size); }
-void* operator new(std::size_t size, std::align_val_t al) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  const std::size_t a = static_cast<std::size_t>(al);
-  if (void* p = std::aligned_alloc(a, (size + a - 1) / a * a)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t size, std::align_val_t al) { return operator new(size, al); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
-void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
-
 namespace handpose::runtime {
 namespace {
 
 TEST(NoAllocation, CountingAllocatorSeesAllocations) {
-  const long before = g_allocations.load();
+  const long before = ::handpose::testing::AllocationCount();
   // Through a volatile pointer: the compiler may not elide a new whose result escapes.
   std::vector<int>* volatile v = new std::vector<int>(100);
   delete v;
-  EXPECT_GE(g_allocations.load() - before, 2);  // the check itself can fail
+  EXPECT_GE(::handpose::testing::AllocationCount() - before, 2);  // the check itself can fail
 }
 
 TEST(NoAllocation, StreamingFramesAllocateNothing) {
@@ -67,7 +40,7 @@ TEST(NoAllocation, StreamingFramesAllocateNothing) {
   double pose[10];
   hp_frame_info info;
   int relabels = 0;
-  const long before = g_allocations.load();
+  const long before = ::handpose::testing::AllocationCount();
   for (int i = 0; i < 400; ++i) {
     const int k = 1 + (i / 7) % 5;
     hp_contact* f = &frames[static_cast<std::size_t>(5 * i)];
@@ -80,7 +53,7 @@ TEST(NoAllocation, StreamingFramesAllocateNothing) {
   hp_contact bad[2] = {{1, 0.0, 0.0}, {1, 1.0, 1.0}};
   EXPECT_EQ(hp_estimator_update(est, bad, 2, pose, 10, &info), HP_ERR_INPUT);
   EXPECT_EQ(hp_estimator_update(est, bad, 0, pose, 10, &info), HP_NO_CONTACTS);
-  const long allocations = g_allocations.load() - before;
+  const long allocations = ::handpose::testing::AllocationCount() - before;
   EXPECT_EQ(allocations, 0);
   EXPECT_GT(relabels, 20);  // relabel events were part of the window
   hp_estimator_free(est);
@@ -102,7 +75,7 @@ TEST(NoAllocation, StreamingPredictionAllocatesNothing) {
   float like[3];
   double pose[3];
   const float bad[3] = {0.0f, 0.0f, 0.5f};
-  const long before = g_allocations.load();
+  const long before = ::handpose::testing::AllocationCount();
   for (std::size_t i = 0; i < samples.size(); ++i) {
     if (i == 50) {
       ASSERT_EQ(hp_predictor_reset(windowed), HP_OK);
@@ -114,7 +87,7 @@ TEST(NoAllocation, StreamingPredictionAllocatesNothing) {
     ASSERT_EQ(cxx.Update(samples[i].data(), 3, like), Status::kOk);
   }
   EXPECT_EQ(hp_predictor_update(streaming, bad, 3, like, 3), HP_ERR_INPUT);
-  EXPECT_EQ(g_allocations.load() - before, 0);
+  EXPECT_EQ(::handpose::testing::AllocationCount() - before, 0);
   hp_predictor_free(windowed);
   hp_predictor_free(streaming);
   hp_model_free(model);

@@ -7,7 +7,7 @@
 
 #include <gtest/gtest.h>
 
-#include "handpose/io/touch_log.hpp"
+#include "handpose/touch/touch_log.hpp"
 #include "synthetic_model.hpp"
 
 namespace handpose::runtime {

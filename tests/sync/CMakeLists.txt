@@ -1,1 +1,1 @@
-handpose_glob_tests(sync DEPS handpose::sync handpose::synth handpose::io handpose::kinematics nlohmann_json::nlohmann_json)
+handpose_glob_tests(sync DEPS handpose::sync handpose::synth handpose::io handpose::mocap handpose::touch handpose::kinematics nlohmann_json::nlohmann_json)

@@ -25,9 +25,9 @@ TEST(SyncCli, SynchronizesASessionAndReportsTheOffset) {
   const auto out = dir / "s.h5";
   const auto r = RunApp("handpose-sync", {(dir / "s").string(), "--out", out.string(), "--json"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_NE(r.out.find("margin to the second-best basin"), std::string::npos) << r.out;
-  const auto brace = r.out.rfind("\n{");
-  const nlohmann::json j = nlohmann::json::parse(r.out.substr(brace == std::string::npos ? 0 : brace + 1));
+  // The human-readable summary is on stderr; stdout is the --json object alone.
+  EXPECT_NE(r.err.find("margin to the second-best basin"), std::string::npos) << r.err;
+  const nlohmann::json j = nlohmann::json::parse(r.out);
   EXPECT_NEAR(j["offset_s"].get<double>(), -2.5, 0.003);
   EXPECT_GT(j["margin"].get<double>(), 0.1);
   // The clock at the data's reference time: the offset line evaluated there, and no less

@@ -7,7 +7,7 @@
 
 #include "handpose/core/error.hpp"
 #include "handpose/core/units.hpp"
-#include "handpose/io/mocap.hpp"
+#include "handpose/mocap/mocap.hpp"
 #include "handpose/kinematics/forward_kinematics.hpp"
 #include "handpose/sync/marker_fit.hpp"
 #include "handpose/sync/session_sync.hpp"

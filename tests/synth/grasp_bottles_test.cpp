@@ -11,7 +11,7 @@
 
 #include "handpose/core/error.hpp"
 #include "handpose/io/annotations.hpp"
-#include "handpose/io/gaze.hpp"
+#include "handpose/eyetracking/gaze.hpp"
 #include "handpose/io/h5_file.hpp"
 #include "handpose/kinematics/forward_kinematics.hpp"
 #include "handpose/kinematics/hand_model.hpp"

@@ -13,9 +13,9 @@
 #include <nlohmann/json.hpp>
 
 #include "handpose/io/annotations.hpp"
-#include "handpose/io/gaze.hpp"
+#include "handpose/eyetracking/gaze.hpp"
 #include "handpose/io/h5_file.hpp"
-#include "handpose/io/leap.hpp"
+#include "handpose/mocap/leap.hpp"
 #include "handpose/synth/grasp.hpp"
 #include "handpose/synth/grasp_writers.hpp"
 #include "testing/testing.hpp"

@@ -5,8 +5,8 @@
 #include <cmath>
 
 #include "handpose/io/annotations.hpp"
-#include "handpose/io/gaze.hpp"
-#include "handpose/io/leap.hpp"
+#include "handpose/eyetracking/gaze.hpp"
+#include "handpose/mocap/leap.hpp"
 #include "handpose/io/npy.hpp"
 #include "handpose/synth/grasp_writers.hpp"
 #include "testing/testing.hpp"
@@ -19,7 +19,7 @@ TEST(GraspWriters, NpyReadsBackWithIoAndNumpy) {
   const std::vector<double> v = {1234.5, 1234.5 + 1.0 / 24, -0.0, 1e-300, 3.141592653589793};
   synth::WriteNpyF8(dir / "t.npy", v);
   EXPECT_EQ(io::ReadPupilTimestamps(dir / "t.npy"), v);
-  if (testing::DebianPython().empty()) GTEST_SKIP() << "no Debian python";
+  HANDPOSE_REQUIRE_PYTHON_MODULE("json");
   const auto r = testing::RunProcess({testing::DebianPython(), "-c",
                                       "import numpy as n,sys; a=n.load(sys.argv[1]); print(a.dtype, a.shape, repr(float(a[4])))",
                                       (dir / "t.npy").string()});
@@ -120,7 +120,7 @@ TEST(GraspWriters, MjpgVideoReadsBackWithOpenCvAndPython) {
   EXPECT_NEAR(rgb[3 * (10 * w + 40) + 1], 150, 4);  // green = 30 * 5
   EXPECT_NEAR(rgb[3 * (10 * w + 40) + 2], 160, 6);  // blue ramp at x = 40
   EXPECT_NEAR(rgb[3 * (10 * w + 40) + 0], 128, 4);
-  if (testing::DebianPython().empty() || !testing::DebianPythonHas("PIL")) GTEST_SKIP() << "no Debian python with PIL";
+  HANDPOSE_REQUIRE_PYTHON_MODULE("PIL");
   // Independent: walk the RIFF chunks, count '00dc' frames, decode frame 5 with PIL.
   const char* script = R"(
 import sys, struct, io

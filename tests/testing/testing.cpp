@@ -80,6 +80,11 @@ ProcessResult RunApp(const std::string& app, const std::vector<std::string>& arg
 
 std::string DebianPython() { return fs::exists("/usr/bin/python3") ? "/usr/bin/python3" : ""; }
 
+bool InCi() {
+  const char* ci = std::getenv("CI");
+  return ci != nullptr && (std::string(ci) == "true" || std::string(ci) == "1");
+}
+
 bool DebianPythonHas(const std::string& module) {
   const std::string py = DebianPython();
   if (py.empty()) return false;

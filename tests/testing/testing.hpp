@@ -4,9 +4,12 @@
 
 #include <filesystem>
 #include <string>
+#include <typeinfo>
 #include <vector>
 
 #include <gtest/gtest.h>
+
+#include "handpose/core/error.hpp"
 
 namespace handpose::testing {
 
@@ -42,22 +45,55 @@ ProcessResult RunApp(const std::string& app, const std::vector<std::string>& arg
 std::string DebianPython();
 bool DebianPythonHas(const std::string& module);
 
+// Runs `run` and checks that it throws an E whose message contains every fragment. No
+// throw, or a missing fragment, fails the test; another exception type escapes (gtest
+// reports it as a failure too).
+template <typename E = InputError, typename F>
+void ExpectError(F&& run, const std::vector<std::string>& fragments) {
+  try {
+    run();
+    ADD_FAILURE() << "no " << typeid(E).name() << " thrown; expected one mentioning '"
+                  << (fragments.empty() ? std::string() : fragments.front()) << "'";
+  } catch (const E& e) {
+    const std::string what = e.what();
+    for (const std::string& f : fragments) EXPECT_NE(what.find(f), std::string::npos) << "'" << f << "' not in: " << what;
+  }
+}
+template <typename F>
+void ExpectInputError(F&& run, const std::vector<std::string>& fragments) {
+  ExpectError<InputError>(std::forward<F>(run), fragments);
+}
+
 void WriteText(const std::filesystem::path& path, const std::string& text);
 std::string ReadText(const std::filesystem::path& path);
 
 }  // namespace handpose::testing
 
-// Skips the current test with a message when the fixtures folder is missing.
+namespace handpose::testing {
+// True in CI ($CI is "true" or "1"; .ci/run sets it): there a missing fixtures folder or
+// Python module means the machine is set up wrong, and a skip would hide that.
+bool InCi();
+}  // namespace handpose::testing
+
+// Skips the current test with `message` (ctest reports it as skipped), or fails it in CI.
+#define HANDPOSE_SKIP_UNLESS_CI(message)                                                   \
+  do {                                                                                     \
+    if (::handpose::testing::InCi()) FAIL() << message << " (CI=true: a failure, not a skip)"; \
+    GTEST_SKIP() << message;                                                               \
+  } while (0)
+
+// The real-data fixtures (../shared/fixtures): skipped without them, a failure in CI.
 #define HANDPOSE_REQUIRE_FIXTURES()                                                        \
   do {                                                                                     \
     if (::handpose::testing::FixturesDir().empty())                                        \
-      GTEST_SKIP() << "real-data fixtures not found (../shared/fixtures beside the "      \
-                      "checkout, or $HANDPOSE_FIXTURES); skipping";                        \
+      HANDPOSE_SKIP_UNLESS_CI("real-data fixtures not found (../shared/fixtures beside the " \
+                              "checkout, or $HANDPOSE_FIXTURES)");                         \
   } while (0)
 
+// A module of Debian's /usr/bin/python3 (an independent reference): as above.
 #define HANDPOSE_REQUIRE_PYTHON_MODULE(mod)                                                \
   do {                                                                                     \
     if (!::handpose::testing::DebianPythonHas(mod))                                        \
-      GTEST_SKIP() << "Debian python3 module '" << (mod) << "' not installed "             \
-                      "(scripts/install-deps installs it); skipping";                      \
+      HANDPOSE_SKIP_UNLESS_CI("Debian python3 module '" << (mod) << "' not installed "     \
+                              "(scripts/install-deps installs it)");                       \
   } while (0)

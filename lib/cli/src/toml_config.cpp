@@ -6,6 +6,7 @@
 #include <fmt/format.h>
 #include <toml++/toml.h>
 
+#include "handpose/core/config_keys.hpp"
 #include "handpose/cli/app.hpp"
 #include "handpose/core/error.hpp"
 
@@ -39,30 +40,9 @@ std::vector<std::string> OptionNames(CLI::App* app) {
   return names;
 }
 
-std::size_t EditDistance(const std::string& a, const std::string& b) {
-  std::vector<std::size_t> prev(b.size() + 1), cur(b.size() + 1);
-  for (std::size_t j = 0; j <= b.size(); ++j) prev[j] = j;
-  for (std::size_t i = 1; i <= a.size(); ++i) {
-    cur[0] = i;
-    for (std::size_t j = 1; j <= b.size(); ++j)
-      cur[j] = std::min({prev[j] + 1, cur[j - 1] + 1, prev[j - 1] + (a[i - 1] == b[j - 1] ? 0 : 1)});
-    std::swap(prev, cur);
-  }
-  return prev[b.size()];
-}
-
 [[noreturn]] void ThrowUnknown(const std::string& file, const std::string& key, CLI::App* app) {
-  std::string hint;
-  std::size_t best = 3;
-  for (const auto& name : OptionNames(app)) {
-    const std::size_t d = EditDistance(key, name);
-    if (d < best) {
-      best = d;
-      hint = fmt::format(" (did you mean '{}'?)", name);
-    }
-  }
-  throw ConfigError(fmt::format("{}: unknown key '{}' for {}{}", file, key,
-                                app->get_name().empty() ? "this tool" : app->get_name(), hint));
+  ThrowUnknownKey(fmt::format("{} (options of {})", file, app->get_name().empty() ? "this tool" : app->get_name()), key,
+                  OptionNames(app));
 }
 
 }  // namespace

@@ -10,141 +10,24 @@
 #include "handpose/core/atomic_file.hpp"
 #include "handpose/core/error.hpp"
 #include "handpose/eval/coclustering.hpp"
+#include "handpose/io/formats.hpp"
 
 namespace handpose::eval {
 namespace {
 using nlohmann::json;
-constexpr const char* kGroupingFormat = "handpose.class_grouping";
+constexpr const char* kGroupingFormat = io::kClassGroupingFormat;
 std::string SourceOf(const io::GraspSamples& s) { return s.source.empty() ? "<memory>" : s.source; }
 
 // New label of every old label; rows whose new label is < 0 are dropped.
 io::GraspSamples Relabel(const io::GraspSamples& s, const std::vector<int>& new_label, std::vector<std::string> new_names) {
   std::vector<bool> keep(static_cast<std::size_t>(s.size()));
   for (std::int64_t r = 0; r < s.size(); ++r) keep[static_cast<std::size_t>(r)] = new_label[static_cast<std::size_t>(s.label[static_cast<std::size_t>(r)])] >= 0;
-  io::GraspSamples out = SelectRows(s, keep);
+  io::GraspSamples out = io::SelectRows(s, keep);
   for (auto& l : out.label) l = new_label[static_cast<std::size_t>(l)];
   out.class_names = std::move(new_names);
   return out;
 }
 }  // namespace
-
-io::GraspSamples SelectRows(const io::GraspSamples& s, const std::vector<bool>& keep) {
-  if (keep.size() != static_cast<std::size_t>(s.size())) throw Error(fmt::format("SelectRows: {} flags for {} rows", keep.size(), s.size()));
-  io::GraspSamples o;
-  o.class_names = s.class_names;
-  o.trial_names = s.trial_names;
-  o.subject_names = s.subject_names;
-  o.object_names = s.object_names;
-  o.image_height = s.image_height;
-  o.image_width = s.image_width;
-  o.crop_height = s.crop_height;
-  o.crop_width = s.crop_width;
-  o.provenance = s.provenance;
-  o.source = s.source;
-  std::vector<Eigen::Index> rows;
-  for (std::int64_t r = 0; r < s.size(); ++r)
-    if (keep[static_cast<std::size_t>(r)]) rows.push_back(r);
-  const std::size_t image_bytes = static_cast<std::size_t>(s.image_height) * static_cast<std::size_t>(s.image_width) * 3;
-  const std::size_t crop_bytes = static_cast<std::size_t>(s.crop_height) * static_cast<std::size_t>(s.crop_width) * 3;
-  for (const Eigen::Index r : rows) {
-    const auto u = static_cast<std::size_t>(r);
-    o.label.push_back(s.label[u]);
-    o.trial.push_back(s.trial[u]);
-    o.subject.push_back(s.subject[u]);
-    o.object.push_back(s.object[u]);
-    o.frame_index.push_back(s.frame_index[u]);
-    o.touch_frame.push_back(s.touch_frame[u]);
-    o.time_s.push_back(s.time_s[u]);
-    if (s.has_images()) o.image.insert(o.image.end(), s.image.begin() + static_cast<std::ptrdiff_t>(u * image_bytes), s.image.begin() + static_cast<std::ptrdiff_t>((u + 1) * image_bytes));
-    if (s.has_crops()) o.hand_crop.insert(o.hand_crop.end(), s.hand_crop.begin() + static_cast<std::ptrdiff_t>(u * crop_bytes), s.hand_crop.begin() + static_cast<std::ptrdiff_t>((u + 1) * crop_bytes));
-    if (s.has_gaze()) o.gaze_valid.push_back(s.gaze_valid[u]);
-  }
-  const auto n = static_cast<Eigen::Index>(rows.size());
-  auto take = [&](const auto& m, auto& out) {
-    out.resize(n, m.cols());
-    for (Eigen::Index i = 0; i < n; ++i) out.row(i) = m.row(rows[static_cast<std::size_t>(i)]);
-  };
-  if (s.has_gaze()) take(s.gaze_rel, o.gaze_rel);
-  if (s.has_vr()) {
-    take(s.vr_hand, o.vr_hand);
-    take(s.vr_gaze, o.vr_gaze);
-  }
-  return o;
-}
-
-io::GraspSamples ConcatenateSamples(const std::vector<io::GraspSamples>& parts) {
-  if (parts.empty()) throw Error("ConcatenateSamples: no sample sets");
-  if (parts.size() == 1) return parts.front();
-  io::GraspSamples o;
-  o.class_names = parts.front().class_names;
-  o.source = parts.front().source;
-  o.provenance = parts.front().provenance;
-  auto intern = [](std::vector<std::string>& names, const std::string& n) {
-    const auto it = std::find(names.begin(), names.end(), n);
-    if (it != names.end()) return static_cast<std::int32_t>(it - names.begin());
-    names.push_back(n);
-    return static_cast<std::int32_t>(names.size() - 1);
-  };
-  bool images = true, crops = true, gaze = true, vr = true;
-  for (const auto& p : parts) {
-    images = images && p.has_images() && p.image_height == parts.front().image_height && p.image_width == parts.front().image_width;
-    crops = crops && p.has_crops() && p.crop_height == parts.front().crop_height && p.crop_width == parts.front().crop_width;
-    gaze = gaze && p.has_gaze();
-    vr = vr && p.has_vr();
-  }
-  Eigen::Index rows = 0;
-  for (const auto& p : parts) rows += p.size();
-  if (gaze) o.gaze_rel.resize(rows, 2);
-  if (vr) {
-    o.vr_hand.resize(rows, parts.front().vr_hand.cols());
-    o.vr_gaze.resize(rows, parts.front().vr_gaze.cols());
-  }
-  if (images) {
-    o.image_height = parts.front().image_height;
-    o.image_width = parts.front().image_width;
-  }
-  if (crops) {
-    o.crop_height = parts.front().crop_height;
-    o.crop_width = parts.front().crop_width;
-  }
-  Eigen::Index r0 = 0;
-  for (const auto& p : parts) {
-    const std::string src = p.source.empty() ? "<memory>" : p.source;
-    if (p.class_names != o.class_names)
-      throw InputError::At(src, "/classes/names", "the class names of " + (o.source.empty() ? std::string("<memory>") : o.source), "others");
-    std::vector<std::int32_t> trial_map, subject_map, object_map;
-    for (const auto& t : p.trial_names) {
-      if (std::find(o.trial_names.begin(), o.trial_names.end(), t) != o.trial_names.end())
-        throw InputError::At(src, "/trials/names", "trial names distinct from the other sample files", "'" + t + "' again");
-      trial_map.push_back(intern(o.trial_names, t));
-    }
-    for (const auto& t : p.subject_names) subject_map.push_back(intern(o.subject_names, t));
-    for (const auto& t : p.object_names) object_map.push_back(intern(o.object_names, t));
-    for (std::int64_t r = 0; r < p.size(); ++r) {
-      const auto u = static_cast<std::size_t>(r);
-      o.label.push_back(p.label[u]);
-      o.trial.push_back(trial_map[static_cast<std::size_t>(p.trial[u])]);
-      o.subject.push_back(subject_map[static_cast<std::size_t>(p.subject[u])]);
-      o.object.push_back(object_map[static_cast<std::size_t>(p.object[u])]);
-      o.frame_index.push_back(p.frame_index[u]);
-      o.touch_frame.push_back(p.touch_frame[u]);
-      o.time_s.push_back(p.time_s[u]);
-    }
-    if (images) o.image.insert(o.image.end(), p.image.begin(), p.image.end());
-    if (crops) o.hand_crop.insert(o.hand_crop.end(), p.hand_crop.begin(), p.hand_crop.end());
-    if (gaze) {
-      o.gaze_rel.middleRows(r0, p.size()) = p.gaze_rel;
-      o.gaze_valid.insert(o.gaze_valid.end(), p.gaze_valid.begin(), p.gaze_valid.end());
-    }
-    if (vr) {
-      o.vr_hand.middleRows(r0, p.size()) = p.vr_hand;
-      o.vr_gaze.middleRows(r0, p.size()) = p.vr_gaze;
-    }
-    r0 += p.size();
-  }
-  io::ValidateGraspSamples(o);
-  return o;
-}
 
 io::GraspSamples DropRareClasses(const io::GraspSamples& s, std::int64_t min_frames, std::vector<std::string>* dropped) {
   std::vector<std::int64_t> count(static_cast<std::size_t>(s.num_classes()), 0);
@@ -229,7 +112,7 @@ io::GraspSamples ApplyGrouping(const io::GraspSamples& s, const ClassGrouping& g
 }
 
 void WriteGrouping(const std::filesystem::path& path, const ClassGrouping& g) {
-  json j = {{"format", kGroupingFormat}, {"format_version", 1}, {"groups", json::array()}};
+  json j = {{"format", kGroupingFormat}, {"format_version", io::kClassGroupingVersion}, {"groups", json::array()}};
   for (std::size_t i = 0; i < g.members.size(); ++i) j["groups"].push_back({{"name", g.group_names[i]}, {"members", g.members[i]}});
   WriteFileAtomic(path, j.dump(2) + "\n");
 }

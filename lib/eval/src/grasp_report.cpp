@@ -14,6 +14,7 @@
 #include "handpose/report/figure.hpp"
 #include "handpose/report/stats.hpp"
 #include "handpose/report/table.hpp"
+#include "handpose/io/formats.hpp"
 
 namespace handpose::eval {
 namespace {
@@ -121,8 +122,8 @@ json GraspResults(std::vector<FoldOutput> folds, const GraspReportOptions& o) {
   const int classes = all.num_classes();
 
   json r;
-  r["format"] = "handpose.grasp_results";
-  r["format_version"] = 1;
+  r["format"] = io::kGraspResultsFormat;
+  r["format_version"] = io::kGraspResultsVersion;
   r["title"] = o.title;
   r["classes"] = all.class_names;
   r["networks"] = networks;

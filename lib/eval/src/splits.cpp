@@ -10,14 +10,15 @@
 #include "handpose/core/atomic_file.hpp"
 #include "handpose/core/error.hpp"
 #include "handpose/core/rng.hpp"
+#include "handpose/io/formats.hpp"
 
 namespace handpose::eval {
 namespace {
 
 using nlohmann::json;
 
-constexpr const char* kFoldsFormat = "handpose.folds";
-constexpr int kFoldsVersion = 1;
+using io::kFoldsFormat;
+using io::kFoldsVersion;
 
 std::string SourceOf(const io::GraspSamples& s) { return s.source.empty() ? "<memory>" : s.source; }
 

@@ -29,7 +29,7 @@ using nlohmann::json;
 
 namespace {
 
-constexpr int kFoldFormatVersion = 1;
+constexpr int kFoldFormatVersion = io::kEstimationFoldVersion;
 constexpr const char* kModes[] = {estimation::kLabelsGiven, estimation::kLabelsEstimated, estimation::kLabelsStreaming};
 
 // JSON keeps every finite double exactly (shortest round-trip form); the rest as text.
@@ -122,7 +122,7 @@ PreparedEstimation Prepare(const EstimationOptions& c) {
 }
 
 json PlanToJson(const internal::EstimationPlan& plan) {
-  json j = {{"format", internal::kEstimationFoldsFormat}, {"format_version", 1}, {"split", plan.loto ? "trial" : "pair"},
+  json j = {{"format", internal::kEstimationFoldsFormat}, {"format_version", io::kEstimationFoldsVersion}, {"split", plan.loto ? "trial" : "pair"},
             {"folds", json::array()}};
   for (const auto& f : plan.folds) j["folds"].push_back({{"index", f.index}, {"name", f.name}, {"test_trial", f.test_trial}});
   return j;

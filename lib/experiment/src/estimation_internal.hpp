@@ -9,11 +9,12 @@
 
 #include "handpose/estimation/evaluation.hpp"
 #include "handpose/experiment/plan.hpp"
+#include "handpose/io/formats.hpp"
 
 namespace handpose::experiment::internal {
 
-inline constexpr const char* kEstimationFoldsFormat = "handpose.estimation_folds";
-inline constexpr const char* kEstimationFoldFormat = "handpose.estimation_fold";
+using io::kEstimationFoldFormat;
+using io::kEstimationFoldsFormat;
 
 struct EstimationFold {
   int index = 0;

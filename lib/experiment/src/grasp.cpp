@@ -133,7 +133,7 @@ PreparedGrasp Prepare(const GraspOptions& o) {
     parts.push_back(io::ReadGraspSamples(d, {.images = images}));
     p.data_files.push_back(io::ResolveGraspSamplesPath(d));
   }
-  p.samples = eval::ConcatenateSamples(parts);
+  p.samples = io::Concatenate(parts);
   parts.clear();
   if (o.min_class_frames > 0) {
     std::vector<std::string> dropped;

@@ -138,10 +138,10 @@ io::GraspSamples PrepareGraspSamples(const std::vector<fs::path>& descriptors, c
     std::vector<double> gaze_frame_times(n);
     for (std::size_t k = 0; k < n; ++k) gaze_frame_times[k] = DeviceTimeFromVideoTime(rec.gaze, rec.video.frame_times_s[k]);
     if (n < 2) throw InputError::At(d.video.string(), "", "at least two frames", std::to_string(n));
-    io::FrameResampleOptions ro;
+    FrameResampleOptions ro;
     ro.method = o.resampling;
     ro.min_confidence = o.min_confidence;
-    const std::vector<io::FrameGaze> per_frame = io::ResampleToFrames(rec.gaze, gaze_frame_times, ro);
+    const std::vector<FrameGaze> per_frame = ResampleToFrames(rec.gaze, gaze_frame_times, ro);
 
     // Frames, crops and (with a detector) boxes in one decoding pass.
     const bool decode = o.images || detector.has_value();
@@ -201,7 +201,7 @@ io::GraspSamples PrepareGraspSamples(const std::vector<fs::path>& descriptors, c
         for (std::size_t back = 0; back <= o.box_hold_frames && back <= k && !box; ++back)
           box = rec.boxes.Find(static_cast<std::int64_t>(k - back), frame_object[k]);
         if (box) {
-          const Eigen::Vector2d rel = io::GazeRelativeToBox(per_frame[k].position_norm, *box, fsize);
+          const Eigen::Vector2d rel = GazeRelativeToBox(per_frame[k].position_norm, *box, fsize);
           gx = static_cast<float>(rel.x());
           gy = static_cast<float>(rel.y());
           ok = 1;

@@ -1,3 +1,4 @@
+#include "handpose/core/config_keys.hpp"
 #include "handpose/gaze/recording.hpp"
 #include "handpose/gaze/prepare.hpp"
 
@@ -14,6 +15,7 @@
 #include "handpose/core/atomic_file.hpp"
 #include "handpose/core/error.hpp"
 #include "handpose/core/logging.hpp"
+#include "handpose/io/formats.hpp"
 
 namespace handpose::gaze {
 namespace fs = std::filesystem;
@@ -26,15 +28,8 @@ std::string Where(const fs::path& file, const toml::source_region& src) {
 
 void CheckKeys(const toml::table& t, const std::set<std::string>& allowed, const fs::path& file,
                const std::string& table) {
-  for (const auto& [k, v] : t) {
-    const std::string key(k.str());
-    if (!allowed.count(key)) {
-      std::string list;
-      for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
-      throw ConfigError(fmt::format("{}: unknown key '{}{}' (expected one of: {})", Where(file, v.source()),
-                                    table.empty() ? "" : table + ".", key, list));
-    }
-  }
+  RejectUnknownKeys(t, std::vector<std::string>(allowed.begin(), allowed.end()),
+                    table.empty() ? file.string() : fmt::format("{}: [{}]", file.string(), table));
 }
 
 std::string GetString(const toml::table& t, const std::string& key, const fs::path& file, const std::string& table,
@@ -151,8 +146,8 @@ GraspRecordingDescriptor ReadGraspRecordingDescriptor(const fs::path& path_in) {
   GraspRecordingDescriptor d;
   d.path = path;
   const std::string format = GetString(root, "format", path, "");
-  if (!format.empty() && format != "handpose.grasp_recording")
-    throw ConfigError(fmt::format("{}: format: expected 'handpose.grasp_recording', got '{}'", path.string(), format));
+  if (!format.empty() && format != io::kGraspRecordingFormat)
+    throw ConfigError(fmt::format("{}: format: expected '{}', got '{}'", path.string(), io::kGraspRecordingFormat, format));
   d.trial = GetString(root, "trial", path, "", fs::absolute(path).parent_path().filename().string());
   d.subject = GetString(root, "subject", path, "");
   d.object = GetString(root, "object", path, "");
@@ -212,8 +207,8 @@ VrRecordingInput ReadVrRecordingDescriptor(const fs::path& path_in) {
              "tracking_frame", "leap", "gaze3d", "objects", "annotations", "truth", "seed"},
             path, "");
   const std::string format = GetString(root, "format", path, "");
-  if (format != "handpose.vr_grasp_recording")
-    throw ConfigError(fmt::format("{}: format: expected 'handpose.vr_grasp_recording', got '{}'", path.string(), format));
+  if (format != io::kVrGraspRecordingFormat)
+    throw ConfigError(fmt::format("{}: format: expected '{}', got '{}'", path.string(), io::kVrGraspRecordingFormat, format));
   const fs::path base = path.parent_path();
   VrRecordingInput in;
   in.trial = GetString(root, "trial", path, "", fs::absolute(path).parent_path().filename().string());

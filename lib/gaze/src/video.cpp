@@ -11,7 +11,7 @@
 #include "cv_image.hpp"
 #include "handpose/core/atomic_file.hpp"
 #include "handpose/core/error.hpp"
-#include "handpose/io/gaze.hpp"
+#include "handpose/eyetracking/gaze.hpp"
 
 namespace handpose::gaze {
 namespace fs = std::filesystem;

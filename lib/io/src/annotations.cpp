@@ -7,21 +7,21 @@
 #include <map>
 #include <optional>
 
-#include "gaze_text_internal.hpp"
+#include "handpose/core/text_fields.hpp"
 #include "handpose/core/error.hpp"
-#include "input_limits.hpp"
+#include "handpose/core/input_limits.hpp"
 
 namespace handpose::io {
 
 namespace fs = std::filesystem;
-using gaze_text::LineLabel;
+using text::LineLabel;
 
 namespace {
 
 // Lower case with ' ', '-' and '_' removed, so "Body Normal" == "body_normal".
 std::string NameKey(std::string_view s) {
   std::string out;
-  for (const char c : gaze_text::ToLower(gaze_text::TrimView(s))) {
+  for (const char c : text::ToLower(text::TrimView(s))) {
     if (c != ' ' && c != '-' && c != '_') out.push_back(c);
   }
   return out;
@@ -30,14 +30,14 @@ std::string NameKey(std::string_view s) {
 struct Csv {
   std::string file;
   std::vector<std::string> lines;
-  gaze_text::ColumnIndex cols;
+  text::ColumnIndex cols;
   char delim = ',';
 
-  explicit Csv(const fs::path& path) : file(path.string()), lines(gaze_text::ReadLines(path)) {
-    if (lines.empty() || gaze_text::TrimView(lines[0]).empty()) {
+  explicit Csv(const fs::path& path) : file(path.string()), lines(text::ReadLines(path)) {
+    if (lines.empty() || text::TrimView(lines[0]).empty()) {
       throw InputError::At(file, "line 1", "a header row", "an empty file");
     }
-    cols = gaze_text::ColumnIndex(gaze_text::SplitFields(lines[0], delim));
+    cols = text::ColumnIndex(text::SplitFields(lines[0], delim));
   }
   std::size_t Need(std::string_view name) const {
     if (auto i = cols.Find(name)) return *i;
@@ -45,7 +45,7 @@ struct Csv {
                          fmt::format("columns [{}]", cols.Joined()));
   }
   std::vector<std::string> Row(std::size_t line) const {
-    auto f = gaze_text::SplitFields(lines[line], delim);
+    auto f = text::SplitFields(lines[line], delim);
     if (f.size() != cols.names().size()) {
       throw InputError::At(file, LineLabel(line), fmt::format("{} fields as in the header", cols.names().size()),
                            fmt::format("{} fields", f.size()));
@@ -53,18 +53,18 @@ struct Csv {
     return f;
   }
   double Number(const std::vector<std::string>& row, std::size_t c, std::size_t line) const {
-    const auto v = gaze_text::ParseDouble(row[c]);
+    const auto v = text::ParseDouble(row[c]);
     if (!v || !std::isfinite(*v)) {
-      throw InputError::At(file, LineLabel(line), fmt::format("a finite number in column {}", detail::Quote(cols.names()[c])),
-                           detail::Quote(row[c]));
+      throw InputError::At(file, LineLabel(line), fmt::format("a finite number in column {}", input::Quote(cols.names()[c])),
+                           input::Quote(row[c]));
     }
     return *v;
   }
   std::int64_t Integer(const std::vector<std::string>& row, std::size_t c, std::size_t line) const {
-    const auto v = gaze_text::ParseInt(row[c]);
+    const auto v = text::ParseInt(row[c]);
     if (!v) {
-      throw InputError::At(file, LineLabel(line), fmt::format("an integer in column {}", detail::Quote(cols.names()[c])),
-                           detail::Quote(row[c]));
+      throw InputError::At(file, LineLabel(line), fmt::format("an integer in column {}", input::Quote(cols.names()[c])),
+                           input::Quote(row[c]));
     }
     return *v;
   }
@@ -109,17 +109,17 @@ GraspAnnotationSet ReadGraspAnnotations(const fs::path& path, const AnnotationRe
   for (std::size_t i = 0; i < set.grasp_names.size(); ++i) by_key[NameKey(set.grasp_names[i])] = i;
 
   for (std::size_t line = 1; line < csv.lines.size(); ++line) {
-    if (gaze_text::TrimView(csv.lines[line]).empty()) continue;
+    if (text::TrimView(csv.lines[line]).empty()) continue;
     const auto row = csv.Row(line);
     GraspAnnotation a;
     a.line = line + 1;
-    a.trial = std::string(gaze_text::TrimView(row[c_trial]));
+    a.trial = std::string(text::TrimView(row[c_trial]));
     if (a.trial.empty()) throw InputError::At(csv.file, LineLabel(line), "a trial name", "an empty cell");
-    const std::string grasp(gaze_text::TrimView(row[c_grasp]));
-    if (const auto id = gaze_text::ParseInt(grasp)) {
+    const std::string grasp(text::TrimView(row[c_grasp]));
+    if (const auto id = text::ParseInt(grasp)) {
       if (*id < 1 || *id > static_cast<std::int64_t>(set.grasp_names.size())) {
         throw InputError::At(csv.file, LineLabel(line),
-                             fmt::format("a grasp id in 1..{}", set.grasp_names.size()), detail::Quote(grasp));
+                             fmt::format("a grasp id in 1..{}", set.grasp_names.size()), input::Quote(grasp));
       }
       a.grasp_id = static_cast<int>(*id);
     } else {
@@ -127,7 +127,7 @@ GraspAnnotationSet ReadGraspAnnotations(const fs::path& path, const AnnotationRe
       if (it == by_key.end()) {
         throw InputError::At(csv.file, LineLabel(line),
                              fmt::format("a grasp name among [{}] or an id", fmt::join(set.grasp_names, ", ")),
-                             detail::Quote(grasp));
+                             input::Quote(grasp));
       }
       a.grasp_id = static_cast<int>(it->second) + 1;
     }
@@ -137,8 +137,8 @@ GraspAnnotationSet ReadGraspAnnotations(const fs::path& path, const AnnotationRe
     };
     a.begin = value(c_begin);
     a.end = value(c_end);
-    if (!gaze_text::TrimView(row[c_touch]).empty()) a.touch = value(c_touch);
-    if (c_reject) a.reject = std::string(gaze_text::TrimView(row[*c_reject]));
+    if (!text::TrimView(row[c_touch]).empty()) a.touch = value(c_touch);
+    if (c_reject) a.reject = std::string(text::TrimView(row[*c_reject]));
     const double touch = a.touch.value_or(a.begin);
     if (!(a.begin <= touch && touch <= a.end) || !(a.begin < a.end)) {
       throw InputError::At(csv.file, LineLabel(line), "begin <= touch <= end with begin < end",
@@ -172,7 +172,7 @@ GraspAnnotationSet ReadGraspAnnotations(const fs::path& path, const AnnotationRe
     const bool overlap = frames ? q.begin <= p.end : q.begin < p.end;
     if (p.trial == q.trial && overlap) {
       throw InputError::At(csv.file, fmt::format("line {}", q.line),
-                           fmt::format("annotations of trial {} that do not overlap", detail::Quote(q.trial)),
+                           fmt::format("annotations of trial {} that do not overlap", input::Quote(q.trial)),
                            fmt::format("begin {} inside line {} ({}..{})", q.begin, p.line, p.begin, p.end));
     }
   }
@@ -203,20 +203,20 @@ ObjectBoxTrack ReadObjectBoxes(const fs::path& path, const ObjectBoxReadOptions&
   track.source = path;
   std::vector<std::size_t> lines;
   for (std::size_t line = 1; line < csv.lines.size(); ++line) {
-    if (gaze_text::TrimView(csv.lines[line]).empty()) continue;
+    if (text::TrimView(csv.lines[line]).empty()) continue;
     const auto row = csv.Row(line);
     ObjectBox b;
     b.frame = csv.Integer(row, c_frame, line);
-    if (b.frame < 0) throw InputError::At(csv.file, LineLabel(line), "a frame index >= 0", detail::Quote(row[c_frame]));
+    if (b.frame < 0) throw InputError::At(csv.file, LineLabel(line), "a frame index >= 0", input::Quote(row[c_frame]));
     if (options.num_frames && b.frame >= *options.num_frames) {
       throw InputError::At(csv.file, LineLabel(line), fmt::format("a frame index < {} (the video length)", *options.num_frames),
-                           detail::Quote(row[c_frame]));
+                           input::Quote(row[c_frame]));
     }
     b.x_px = csv.Number(row, c_x, line);
     b.y_px = csv.Number(row, c_y, line);
     b.w_px = csv.Number(row, c_w, line);
     b.h_px = csv.Number(row, c_h, line);
-    if (c_obj) b.object = std::string(gaze_text::TrimView(row[*c_obj]));
+    if (c_obj) b.object = std::string(text::TrimView(row[*c_obj]));
     if (!(b.w_px > 0) || !(b.h_px > 0)) {
       throw InputError::At(csv.file, LineLabel(line), "a positive box width and height (px)",
                            fmt::format("w {}, h {}", b.w_px, b.h_px));
@@ -247,7 +247,7 @@ ObjectBoxTrack ReadObjectBoxes(const fs::path& path, const ObjectBoxReadOptions&
       const auto& q = track.boxes[order[k]];
       if (p.frame == q.frame && p.object == q.object) {
         throw InputError::At(csv.file, LineLabel(lines[order[k]]),
-                             fmt::format("one box per frame and object (frame {}, object {})", q.frame, detail::Quote(q.object)),
+                             fmt::format("one box per frame and object (frame {}, object {})", q.frame, input::Quote(q.object)),
                              fmt::format("a second one (first at {})", LineLabel(lines[order[k - 1]])));
       }
     }

@@ -1,5 +1,6 @@
 #include "handpose/io/grasp_samples.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <unordered_set>
 
@@ -148,10 +149,11 @@ std::vector<WindowRange> Windows(const GraspSamples& s, int length) {
   return w;
 }
 
-GraspSamples SelectTrials(const GraspSamples& s, const std::vector<bool>& keep_trial) {
-  if (keep_trial.size() != s.trial_names.size())
-    throw Error(fmt::format("SelectTrials: {} flags for {} trials", keep_trial.size(),
-                            s.trial_names.size()));
+// Every per-row field of GraspSamples is copied here and in Concatenate below, and nowhere
+// else: a new field is two edits in this file.
+GraspSamples SelectRows(const GraspSamples& s, const std::vector<bool>& keep) {
+  if (keep.size() != static_cast<std::size_t>(s.size()))
+    throw Error(fmt::format("SelectRows: {} flags for {} rows", keep.size(), s.size()));
   GraspSamples out;
   out.class_names = s.class_names;
   out.trial_names = s.trial_names;
@@ -163,19 +165,20 @@ GraspSamples SelectTrials(const GraspSamples& s, const std::vector<bool>& keep_t
   out.crop_width = s.crop_width;
   out.provenance = s.provenance;
   out.source = s.source;
-  std::vector<std::int64_t> rows;
-  for (std::int64_t i = 0; i < s.size(); ++i)
-    if (keep_trial[static_cast<std::size_t>(s.trial[i])]) rows.push_back(i);
-  const auto image_bytes = static_cast<std::size_t>(s.image_height) * s.image_width * 3;
-  const auto crop_bytes = static_cast<std::size_t>(s.crop_height) * s.crop_width * 3;
+  std::vector<std::size_t> rows;
+  for (std::size_t i = 0; i < keep.size(); ++i)
+    if (keep[i]) rows.push_back(i);
+  const auto image_bytes = static_cast<std::size_t>(s.image_height) * static_cast<std::size_t>(s.image_width) * 3;
+  const auto crop_bytes = static_cast<std::size_t>(s.crop_height) * static_cast<std::size_t>(s.crop_width) * 3;
   const auto m = static_cast<Eigen::Index>(rows.size());
-  if (s.has_gaze()) out.gaze_rel.resize(m, 2);
+  if (s.has_gaze()) out.gaze_rel.resize(m, s.gaze_rel.cols());
   if (s.has_vr()) {
-    out.vr_hand.resize(m, kVrHandDims);
-    out.vr_gaze.resize(m, 3);
+    out.vr_hand.resize(m, s.vr_hand.cols());
+    out.vr_gaze.resize(m, s.vr_gaze.cols());
   }
   for (Eigen::Index k = 0; k < m; ++k) {
-    const auto i = static_cast<std::size_t>(rows[static_cast<std::size_t>(k)]);
+    const std::size_t i = rows[static_cast<std::size_t>(k)];
+    const auto row = static_cast<Eigen::Index>(i);
     out.label.push_back(s.label[i]);
     out.trial.push_back(s.trial[i]);
     out.subject.push_back(s.subject[i]);
@@ -184,21 +187,102 @@ GraspSamples SelectTrials(const GraspSamples& s, const std::vector<bool>& keep_t
     out.touch_frame.push_back(s.touch_frame[i]);
     out.time_s.push_back(s.time_s[i]);
     if (s.has_images())
-      out.image.insert(out.image.end(), s.image.begin() + i * image_bytes,
-                       s.image.begin() + (i + 1) * image_bytes);
+      out.image.insert(out.image.end(), s.image.begin() + static_cast<std::ptrdiff_t>(i * image_bytes),
+                       s.image.begin() + static_cast<std::ptrdiff_t>((i + 1) * image_bytes));
     if (s.has_crops())
-      out.hand_crop.insert(out.hand_crop.end(), s.hand_crop.begin() + i * crop_bytes,
-                           s.hand_crop.begin() + (i + 1) * crop_bytes);
-    if (s.has_gaze()) {
-      out.gaze_rel.row(k) = s.gaze_rel.row(static_cast<Eigen::Index>(i));
-      out.gaze_valid.push_back(s.gaze_valid[i]);
-    }
+      out.hand_crop.insert(out.hand_crop.end(), s.hand_crop.begin() + static_cast<std::ptrdiff_t>(i * crop_bytes),
+                           s.hand_crop.begin() + static_cast<std::ptrdiff_t>((i + 1) * crop_bytes));
+    if (!s.gaze_valid.empty()) out.gaze_valid.push_back(s.gaze_valid[i]);
+    if (s.has_gaze()) out.gaze_rel.row(k) = s.gaze_rel.row(row);
     if (s.has_vr()) {
-      out.vr_hand.row(k) = s.vr_hand.row(static_cast<Eigen::Index>(i));
-      out.vr_gaze.row(k) = s.vr_gaze.row(static_cast<Eigen::Index>(i));
+      out.vr_hand.row(k) = s.vr_hand.row(row);
+      out.vr_gaze.row(k) = s.vr_gaze.row(row);
     }
   }
   return out;
+}
+
+GraspSamples SelectTrials(const GraspSamples& s, const std::vector<bool>& keep_trial) {
+  if (keep_trial.size() != s.trial_names.size())
+    throw Error(fmt::format("SelectTrials: {} flags for {} trials", keep_trial.size(),
+                            s.trial_names.size()));
+  std::vector<bool> keep(static_cast<std::size_t>(s.size()));
+  for (std::size_t i = 0; i < keep.size(); ++i) keep[i] = keep_trial[static_cast<std::size_t>(s.trial[i])];
+  return SelectRows(s, keep);
+}
+
+GraspSamples Concatenate(const std::vector<GraspSamples>& parts) {
+  if (parts.empty()) throw Error("Concatenate: no sample sets");
+  if (parts.size() == 1) return parts.front();
+  GraspSamples o;
+  o.class_names = parts.front().class_names;
+  o.source = parts.front().source;
+  o.provenance = parts.front().provenance;
+  auto intern = [](std::vector<std::string>& names, const std::string& n) {
+    const auto it = std::find(names.begin(), names.end(), n);
+    if (it != names.end()) return static_cast<std::int32_t>(it - names.begin());
+    names.push_back(n);
+    return static_cast<std::int32_t>(names.size() - 1);
+  };
+  bool images = true, crops = true, gaze = true, vr = true;
+  for (const auto& p : parts) {
+    images = images && p.has_images() && p.image_height == parts.front().image_height && p.image_width == parts.front().image_width;
+    crops = crops && p.has_crops() && p.crop_height == parts.front().crop_height && p.crop_width == parts.front().crop_width;
+    gaze = gaze && p.has_gaze();
+    vr = vr && p.has_vr();
+  }
+  Eigen::Index rows = 0;
+  for (const auto& p : parts) rows += p.size();
+  if (gaze) o.gaze_rel.resize(rows, 2);
+  if (vr) {
+    o.vr_hand.resize(rows, parts.front().vr_hand.cols());
+    o.vr_gaze.resize(rows, parts.front().vr_gaze.cols());
+  }
+  if (images) {
+    o.image_height = parts.front().image_height;
+    o.image_width = parts.front().image_width;
+  }
+  if (crops) {
+    o.crop_height = parts.front().crop_height;
+    o.crop_width = parts.front().crop_width;
+  }
+  Eigen::Index r0 = 0;
+  for (const auto& p : parts) {
+    const std::string src = p.source.empty() ? "<memory>" : p.source;
+    if (p.class_names != o.class_names)
+      throw InputError::At(src, "/classes/names", "the class names of " + (o.source.empty() ? std::string("<memory>") : o.source), "others");
+    std::vector<std::int32_t> trial_map, subject_map, object_map;
+    for (const auto& t : p.trial_names) {
+      if (std::find(o.trial_names.begin(), o.trial_names.end(), t) != o.trial_names.end())
+        throw InputError::At(src, "/trials/names", "trial names distinct from the other sample files", "'" + t + "' again");
+      trial_map.push_back(intern(o.trial_names, t));
+    }
+    for (const auto& t : p.subject_names) subject_map.push_back(intern(o.subject_names, t));
+    for (const auto& t : p.object_names) object_map.push_back(intern(o.object_names, t));
+    for (std::int64_t r = 0; r < p.size(); ++r) {
+      const auto u = static_cast<std::size_t>(r);
+      o.label.push_back(p.label[u]);
+      o.trial.push_back(trial_map[static_cast<std::size_t>(p.trial[u])]);
+      o.subject.push_back(subject_map[static_cast<std::size_t>(p.subject[u])]);
+      o.object.push_back(object_map[static_cast<std::size_t>(p.object[u])]);
+      o.frame_index.push_back(p.frame_index[u]);
+      o.touch_frame.push_back(p.touch_frame[u]);
+      o.time_s.push_back(p.time_s[u]);
+    }
+    if (images) o.image.insert(o.image.end(), p.image.begin(), p.image.end());
+    if (crops) o.hand_crop.insert(o.hand_crop.end(), p.hand_crop.begin(), p.hand_crop.end());
+    if (gaze) {
+      o.gaze_rel.middleRows(r0, p.size()) = p.gaze_rel;
+      o.gaze_valid.insert(o.gaze_valid.end(), p.gaze_valid.begin(), p.gaze_valid.end());
+    }
+    if (vr) {
+      o.vr_hand.middleRows(r0, p.size()) = p.vr_hand;
+      o.vr_gaze.middleRows(r0, p.size()) = p.vr_gaze;
+    }
+    r0 += p.size();
+  }
+  ValidateGraspSamples(o);
+  return o;
 }
 
 void WriteGraspSamples(const fs::path& path, const GraspSamples& s) {

@@ -15,7 +15,7 @@
 
 #include "handpose/core/atomic_file.hpp"
 #include "handpose/core/error.hpp"
-#include "input_limits.hpp"
+#include "handpose/core/input_limits.hpp"
 
 namespace handpose::io {
 namespace fs = std::filesystem;
@@ -633,7 +633,7 @@ H5Reader::H5Reader(const fs::path& path, const std::string& expected_format,
            "none (not a handpose file)");
   m.format = ReadAttrString("/", "format");
   if (m.format != expected_format)
-    m.Fail("root attribute 'format'", fmt::format("'{}'", expected_format), detail::Quote(m.format));
+    m.Fail("root attribute 'format'", fmt::format("'{}'", expected_format), input::Quote(m.format));
   const std::int64_t version = ReadAttrInt("/", "format_version");
   if (version < 1 || version > std::numeric_limits<int>::max())
     m.Fail("root attribute 'format_version'", "a version >= 1", std::to_string(version));

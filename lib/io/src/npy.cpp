@@ -10,7 +10,7 @@
 
 #include "handpose/core/atomic_file.hpp"
 #include "handpose/core/error.hpp"
-#include "input_limits.hpp"
+#include "handpose/core/input_limits.hpp"
 
 namespace handpose::io {
 namespace {
@@ -35,7 +35,7 @@ std::string_view ValueAfterKey(std::string_view header, std::string_view key, co
     return Trim(rest.substr(1));
   }
   throw InputError::At(name, "header", fmt::format("a '{}' entry in the header dict", key),
-                       detail::Quote(header));
+                       input::Quote(header));
 }
 
 struct Dtype {
@@ -47,7 +47,7 @@ struct Dtype {
 Dtype ParseDescr(const std::string& descr, const std::string& name) {
   const auto bad = [&] {
     return InputError::At(name, "header 'descr'",
-                          "a numeric dtype such as '<f8', '<f4', '<i8', '|u1' or '|b1'", detail::Quote(descr));
+                          "a numeric dtype such as '<f8', '<f4', '<i8', '|u1' or '|b1'", input::Quote(descr));
   };
   if (descr.size() < 3) throw bad();
   Dtype d;
@@ -133,17 +133,17 @@ NpyArray ParseNpy(std::string_view bytes, const std::string& name) {
   }
   const std::string_view header = bytes.substr(header_start, header_len);
   if (header.empty() || header.back() != '\n' || Trim(header).empty() || Trim(header).front() != '{') {
-    throw InputError::At(name, "header", "a Python dict literal ending in a newline", detail::Quote(header));
+    throw InputError::At(name, "header", "a Python dict literal ending in a newline", input::Quote(header));
   }
 
   // descr
   auto v = ValueAfterKey(header, "descr", name);
   if (v.empty() || (v.front() != '\'' && v.front() != '"')) {
     throw InputError::At(name, "header 'descr'", "a quoted simple dtype (structured dtypes are not supported)",
-                         detail::Quote(v.substr(0, 40)));
+                         input::Quote(v.substr(0, 40)));
   }
   const auto close = v.find(v.front(), 1);
-  if (close == std::string_view::npos) throw InputError::At(name, "header 'descr'", "a closing quote", detail::Quote(v));
+  if (close == std::string_view::npos) throw InputError::At(name, "header 'descr'", "a closing quote", input::Quote(v));
   out.descr = std::string(v.substr(1, close - 1));
   const Dtype dtype = ParseDescr(out.descr, name);
 
@@ -151,11 +151,11 @@ NpyArray ParseNpy(std::string_view bytes, const std::string& name) {
   v = ValueAfterKey(header, "fortran_order", name);
   if (v.substr(0, 4) == "True") out.fortran_order = true;
   else if (v.substr(0, 5) == "False") out.fortran_order = false;
-  else throw InputError::At(name, "header 'fortran_order'", "True or False", detail::Quote(v.substr(0, 10)));
+  else throw InputError::At(name, "header 'fortran_order'", "True or False", input::Quote(v.substr(0, 10)));
 
   // shape
   v = ValueAfterKey(header, "shape", name);
-  if (v.empty() || v.front() != '(') throw InputError::At(name, "header 'shape'", "a tuple", detail::Quote(v.substr(0, 20)));
+  if (v.empty() || v.front() != '(') throw InputError::At(name, "header 'shape'", "a tuple", input::Quote(v.substr(0, 20)));
   const auto rparen = v.find(')');
   if (rparen == std::string_view::npos) throw InputError::At(name, "header 'shape'", "a closing ')'", std::string(v));
   std::string_view dims = v.substr(1, rparen - 1);
@@ -168,16 +168,16 @@ NpyArray ParseNpy(std::string_view bytes, const std::string& name) {
     std::size_t dim = 0;
     for (const char c : tok) {
       if (!std::isdigit(static_cast<unsigned char>(c))) {
-        throw InputError::At(name, "header 'shape'", "non-negative integers", detail::Quote(tok));
+        throw InputError::At(name, "header 'shape'", "non-negative integers", input::Quote(tok));
       }
       dim = dim * 10 + static_cast<std::size_t>(c - '0');
       if (dim > (std::numeric_limits<std::size_t>::max() >> 8)) {
-        throw InputError::At(name, "header 'shape'", "a plausible dimension", detail::Quote(tok));
+        throw InputError::At(name, "header 'shape'", "a plausible dimension", input::Quote(tok));
       }
     }
     out.shape.push_back(dim);
     if (dim != 0 && count > std::numeric_limits<std::size_t>::max() / 16 / dim) {
-      throw InputError::At(name, "header 'shape'", "a plausible element count", detail::Quote(v.substr(0, rparen + 1)));
+      throw InputError::At(name, "header 'shape'", "a plausible element count", input::Quote(v.substr(0, rparen + 1)));
     }
     count *= dim;
   }
@@ -188,7 +188,7 @@ NpyArray ParseNpy(std::string_view bytes, const std::string& name) {
   if (have != expected) {
     throw InputError::At(name, "data",
                          fmt::format("{} bytes for shape {} of {}", expected,
-                                     detail::Cut(v.substr(0, rparen + 1)), detail::Cut(out.descr)),
+                                     input::Cut(v.substr(0, rparen + 1)), input::Cut(out.descr)),
                          fmt::format("{} bytes", have));
   }
   out.values.resize(count);

@@ -1,3 +1,4 @@
+#include "handpose/core/config_keys.hpp"
 #include "handpose/kinematics/hand_model.hpp"
 
 #include <cmath>
@@ -67,15 +68,8 @@ class Parser {
 
   void CheckKeys(const toml::table& table, const std::string& where,
                  std::initializer_list<std::string_view> allowed) const {
-    for (const auto& [key, value] : table) {
-      bool known = false;
-      for (std::string_view a : allowed) known = known || key.str() == a;
-      if (!known) {
-        std::string list;
-        for (std::string_view a : allowed) list += (list.empty() ? "" : ", ") + std::string(a);
-        Fail(&value, where, fmt::format("unknown key '{}' (expected one of: {})", key.str(), list));
-      }
-    }
+    RejectUnknownKeys(table, std::vector<std::string>(allowed.begin(), allowed.end()),
+                      where.empty() ? source_ : fmt::format("{}: {}", source_, where));
   }
 
   const toml::node* Require(const toml::table& table, const std::string& where,

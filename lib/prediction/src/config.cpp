@@ -1,3 +1,4 @@
+#include "handpose/core/config_keys.hpp"
 #include "handpose/prediction/config.hpp"
 
 #include <cmath>
@@ -200,7 +201,7 @@ NetworkConfig ParseConfigToml(const std::string& text, const std::string& source
     else if (key == "idle_weight") c.idle_weight = Get<double>(node, key, source);
     else if (key == "grasp_weight") c.grasp_weight = Get<double>(node, key, source);
     else if (key == "feature_batch") c.feature_batch = Get<int>(node, key, source);
-    else throw ConfigError(fmt::format("{}: unknown key '{}'", source, key));
+    else ThrowUnknownKey(source, key, {"network", "sequence_length", "lstm_hidden", "lstm_layers", "lstm_kernel", "backbone", "backbone_weights", "backbone_training", "pretrain_epochs", "image_size", "pixel_scale", "channel_order", "backbone_output", "small_channels", "dense", "learning_rate", "lr_decay", "momentum", "nesterov", "batch_size", "epochs", "idle_weight", "grasp_weight", "feature_batch"}, static_cast<std::int64_t>(node.source().begin.line));
   }
   ValidateConfig(c);
   return c;

@@ -9,12 +9,13 @@
 
 #include "fused_lstm.hpp"
 #include "handpose/prediction/train.hpp"
+#include "handpose/io/formats.hpp"
 
 namespace handpose::prediction::internal {
 
-inline constexpr const char* kModelFormat = "handpose.grasp_model";
-inline constexpr int kModelVersion = 1;
-inline constexpr const char* kFeatureCacheFormat = "handpose.feature_cache";
+inline constexpr const char* kModelFormat = io::kGraspModelFormat;
+inline constexpr int kModelVersion = io::kGraspModelVersion;
+using io::kFeatureCacheFormat;
 
 // Sizes the network is built from (saved in model.json so a folder rebuilds the same net).
 struct NetDims {

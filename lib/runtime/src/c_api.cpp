@@ -5,7 +5,7 @@
 #include <mutex>
 #include <new>
 
-#include "handpose/runtime/c_api_internal.hpp"
+#include "c_api_internal.hpp"
 #include "handpose/runtime/streaming_predictor.hpp"
 #include "handpose_runtime.h"
 

@@ -1,4 +1,4 @@
-#include "handpose/runtime/c_api_internal.hpp"
+#include "c_api_internal.hpp"
 
 namespace handpose::runtime::internal {
 

@@ -1,3 +1,4 @@
+#include "handpose/core/config_keys.hpp"
 #include "handpose/sync/descriptor.hpp"
 
 #include <algorithm>
@@ -9,11 +10,9 @@
 #include <toml++/toml.h>
 
 #include "handpose/core/atomic_file.hpp"
+#include "handpose/core/config_dir.hpp"
 #include "handpose/core/error.hpp"
 
-#ifndef HANDPOSE_CONFIG_DIR
-#define HANDPOSE_CONFIG_DIR "configs"
-#endif
 
 namespace handpose::sync {
 namespace {
@@ -25,14 +24,8 @@ class Reader {
   explicit Reader(std::string source) : source_(std::move(source)) {}
 
   void CheckKeys(const toml::table& t, std::string_view table, std::initializer_list<std::string_view> known) const {
-    for (const auto& [key, value] : t) {
-      (void)value;
-      if (std::find(known.begin(), known.end(), key.str()) != known.end()) continue;
-      std::string list;
-      for (std::string_view k : known) list += (list.empty() ? "" : ", ") + std::string(k);
-      throw ConfigError(fmt::format("{}: {}{}{}: unknown key (known: {})", source_, table, table.empty() ? "" : ".",
-                                    key.str(), list));
-    }
+    RejectUnknownKeys(t, std::vector<std::string>(known.begin(), known.end()),
+                      table.empty() ? source_ : fmt::format("{}: [{}]", source_, table));
   }
   [[noreturn]] void Fail(std::string_view key, std::string_view expected, const toml::node* node) const {
     std::string got = "nothing";
@@ -98,7 +91,7 @@ fs::path ResolveHandModel(const std::string& name, const fs::path& base_dir) {
   const fs::path as_path(name);
   if (as_path.is_absolute() && fs::exists(as_path, ec)) return as_path;
   if (!as_path.is_absolute() && fs::exists(base_dir / as_path, ec)) return base_dir / as_path;
-  const fs::path shipped = fs::path(HANDPOSE_CONFIG_DIR) / "hand" / (name + ".toml");
+  const fs::path shipped = ShippedConfigDir() / "hand" / (name + ".toml");
   if (fs::exists(shipped, ec)) return shipped;
   return {};
 }
@@ -244,7 +237,7 @@ SessionDescriptor ReadSessionDescriptor(const fs::path& path) {
   if (!fs::exists(d.touch_file, ec)) missing.push_back(fmt::format("touch.file = {}", d.touch_file.string()));
   if (d.hand_model_path.empty())
     missing.push_back(fmt::format("mocap.hand_model = \"{}\" (neither a file nor a name in {}/hand)", d.hand_model,
-                                  HANDPOSE_CONFIG_DIR));
+                                  ShippedConfigDir().string()));
   if (!missing.empty()) {
     std::string list;
     for (const auto& m : missing) list += (list.empty() ? "" : "; ") + m;

@@ -1,3 +1,4 @@
+#include "handpose/core/config_keys.hpp"
 #include "handpose/sync/marker_fit.hpp"
 
 #include <algorithm>
@@ -159,11 +160,7 @@ MarkerMap ReadMarkerMap(const std::filesystem::path& path, const HandModel& mode
     throw ConfigError(fmt::format("{}: line {}: {}", src, e.source().begin.line, e.description()));
   }
   MarkerMap map;
-  for (const auto& [k, v] : doc) {
-    if (k.str() != "name" && k.str() != "marker" && k.str() != "hand_model")
-      throw ConfigError(fmt::format("{}: {}: unknown key (known: name, hand_model, marker)", src, k.str()));
-    (void)v;
-  }
+  RejectUnknownKeys(doc, {"name", "hand_model", "marker"}, src);
   map.name = doc["name"].value_or(std::string(path.stem().string()));
   const toml::array* list = doc["marker"].as_array();
   if (list == nullptr || list->empty()) throw ConfigError(fmt::format("{}: expected [[marker]] entries", src));
@@ -172,11 +169,7 @@ MarkerMap ReadMarkerMap(const std::filesystem::path& path, const HandModel& mode
     const toml::table* t = (*list)[i].as_table();
     const std::string where = fmt::format("{}: marker[{}]", src, i);
     if (t == nullptr) throw ConfigError(where + ": expected a table");
-    for (const auto& [k, v] : *t) {
-      (void)v;
-      if (k.str() != "label" && k.str() != "joint" && k.str() != "site" && k.str() != "offset_cm")
-        throw ConfigError(fmt::format("{}.{}: unknown key (known: label, joint, site, offset_cm)", where, k.str()));
-    }
+    RejectUnknownKeys(*t, {"label", "joint", "site", "offset_cm"}, where);
     MarkerMapEntry e;
     const auto label = (*t)["label"].value<std::string>();
     if (!label) throw ConfigError(where + ".label: expected a string");

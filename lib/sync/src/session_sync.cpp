@@ -12,10 +12,10 @@
 #include "handpose/core/logging.hpp"
 #include "handpose/core/units.hpp"
 #include "handpose/io/h5_file.hpp"
-#include "handpose/io/h5_formats.hpp"
-#include "handpose/io/mocap.hpp"
-#include "handpose/io/touch_log.hpp"
-#include "handpose/io/tuio.hpp"
+#include "handpose/io/formats.hpp"
+#include "handpose/mocap/mocap.hpp"
+#include "handpose/touch/touch_log.hpp"
+#include "handpose/touch/tuio.hpp"
 #include "handpose/kinematics/forward_kinematics.hpp"
 
 namespace handpose::sync {

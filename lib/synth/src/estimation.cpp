@@ -10,19 +10,17 @@
 
 #include "estimation_plan.hpp"
 #include "estimation_solve.hpp"
+#include "handpose/core/config_dir.hpp"
 #include "handpose/core/atomic_file.hpp"
 #include "handpose/core/error.hpp"
 #include "handpose/core/logging.hpp"
 #include "handpose/core/units.hpp"
-#include "handpose/io/c3d.hpp"
+#include "handpose/mocap/c3d.hpp"
 #include "handpose/io/h5_file.hpp"
-#include "handpose/io/touch_log.hpp"
-#include "handpose/io/tuio.hpp"
-#include "handpose/io/vicon_csv.hpp"
+#include "handpose/touch/touch_log.hpp"
+#include "handpose/touch/tuio.hpp"
+#include "handpose/mocap/vicon_csv.hpp"
 
-#ifndef HANDPOSE_HAND_CONFIG_DIR
-#define HANDPOSE_HAND_CONFIG_DIR "configs/hand"
-#endif
 
 namespace handpose::synth {
 
@@ -420,7 +418,7 @@ const std::array<unsigned, 10>& TrainingCombinations() {
 }
 
 std::filesystem::path DefaultHandModelPath() {
-  return std::filesystem::path(HANDPOSE_HAND_CONFIG_DIR) / "default-48dof.toml";
+  return ShippedConfigDir() / "hand" / "default-48dof.toml";
 }
 
 EstimationResult SimulateEstimation(const EstimationOptions& options_in, const std::filesystem::path& out_dir,

@@ -6,7 +6,7 @@
 
 #include "handpose/core/error.hpp"
 #include "handpose/core/units.hpp"
-#include "handpose/io/touch_log.hpp"
+#include "handpose/touch/touch_log.hpp"
 
 namespace handpose::synth::detail {
 

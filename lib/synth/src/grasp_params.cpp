@@ -8,6 +8,7 @@
 #include <fmt/format.h>
 #include <toml++/toml.h>
 
+#include "handpose/core/config_keys.hpp"
 #include "handpose/core/atomic_file.hpp"
 #include "handpose/core/error.hpp"
 
@@ -138,10 +139,9 @@ class Table {
   void Finish() const {
     if (t_ == nullptr) return;
     for (const auto& [k, v] : *t_) {
-      if (!used_.count(std::string(k.str()))) {
-        throw ConfigError(fmt::format("{}: unknown key '{}' (line {}); see docs/synth-grasp.md", file_,
-                                      Path(std::string(k.str())), v.source().begin.line));
-      }
+      if (!used_.count(std::string(k.str())))
+        ThrowUnknownKey(file_ + " (docs/synth-grasp.md)", Path(std::string(k.str())),
+                        std::vector<std::string>(used_.begin(), used_.end()), static_cast<std::int64_t>(v.source().begin.line));
     }
   }
   [[noreturn]] void Fail(const std::string& key, const std::string& expected, const toml::node* n) const {

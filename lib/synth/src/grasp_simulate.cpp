@@ -13,6 +13,7 @@
 #include "grasp_internal.hpp"
 #include "grasp_params.hpp"
 #include "grasp_timeline.hpp"
+#include "handpose/core/config_dir.hpp"
 #include "handpose/core/atomic_file.hpp"
 #include "handpose/core/error.hpp"
 #include "handpose/core/logging.hpp"
@@ -22,12 +23,6 @@
 #include "handpose/synth/grasp.hpp"
 #include "handpose/synth/grasp_writers.hpp"
 
-#ifndef HANDPOSE_SYNTH_CONFIG_DIR
-#define HANDPOSE_SYNTH_CONFIG_DIR "configs/synth"
-#endif
-#ifndef HANDPOSE_HAND_CONFIG_DIR
-#define HANDPOSE_HAND_CONFIG_DIR "configs/hand"
-#endif
 
 namespace handpose::synth {
 namespace fs = std::filesystem;
@@ -52,7 +47,7 @@ std::string_view ToString(GraspExperiment e) {
 }
 
 fs::path DefaultGraspParamsPath(GraspExperiment e) {
-  return fs::path(HANDPOSE_SYNTH_CONFIG_DIR) / fmt::format("grasp-{}.toml", ToString(e));
+  return ShippedConfigDir() / "synth" / fmt::format("grasp-{}.toml", ToString(e));
 }
 
 namespace {
@@ -722,7 +717,7 @@ GraspResult SimulateGrasp(const GraspOptions& options, const fs::path& out_dir, 
   if (options.frame_width_px > 0) p.frame_width_px = options.frame_width_px;
   if (options.frame_height_px > 0) p.frame_height_px = options.frame_height_px;
   if (p.frame_width_px < 16 || p.frame_height_px < 16) throw UsageError("--width/--height: expected at least 16 px");
-  const fs::path hand_path = options.hand_model.empty() ? fs::path(HANDPOSE_HAND_CONFIG_DIR) / "default-48dof.toml" : options.hand_model;
+  const fs::path hand_path = options.hand_model.empty() ? ShippedConfigDir() / "hand" / "default-48dof.toml" : options.hand_model;
   const kinematics::HandModel model = kinematics::HandModel::FromToml(hand_path);
 
   Rng plan_rng = Rng::Derive(options.seed, 1);

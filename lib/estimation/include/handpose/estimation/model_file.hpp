@@ -8,11 +8,12 @@
 #include "handpose/core/provenance.hpp"
 #include "handpose/estimation/encoding_estimator.hpp"
 #include "handpose/estimation/training_set.hpp"
+#include "handpose/io/formats.hpp"
 
 namespace handpose::estimation {
 
-inline constexpr const char* kModelFormat = "handpose.estimation_model";
-inline constexpr int kModelFormatVersion = 1;
+inline constexpr const char* kModelFormat = io::kEstimationModelFormat;
+inline constexpr int kModelFormatVersion = io::kEstimationModelFormatVersion;
 
 struct EstimationModel {
   PolynomialEncoder encoder;

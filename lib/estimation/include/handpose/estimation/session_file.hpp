@@ -9,6 +9,7 @@
 
 #include "handpose/core/provenance.hpp"
 #include "handpose/estimation/training_set.hpp"
+#include "handpose/io/formats.hpp"
 
 namespace handpose::kinematics {
 class HandModel;
@@ -16,8 +17,8 @@ class HandModel;
 
 namespace handpose::estimation {
 
-inline constexpr const char* kSessionFormat = "handpose.session";
-inline constexpr int kSessionFormatVersion = 1;
+using io::kSessionFormat;
+using io::kSessionFormatVersion;
 
 // Throws IoError / InputError naming the file, the dataset and the frame for every
 // violation of the format's invariants (shapes, units, NaN, contact consistency, time

@@ -15,15 +15,6 @@
 
 namespace handpose::eval {
 
-// Rows where keep[row] (trials stay contiguous and ordered; frame_index gaps appear where
-// rows were dropped). Name tables are kept.
-io::GraspSamples SelectRows(const io::GraspSamples& samples, const std::vector<bool>& keep);
-
-// The rows of several sample sets in one (e.g. one VR recording per file): name tables are
-// merged by name; class names must be equal and trial names distinct (InputError otherwise).
-// Images, crops, gaze and VR columns are kept when every part has them, else dropped.
-io::GraspSamples ConcatenateSamples(const std::vector<io::GraspSamples>& parts);
-
 // Removes the frames of every grasp class with fewer than `min_frames` frames in `samples`
 // and renumbers the rest (idle stays 0). `dropped` receives the removed class names.
 io::GraspSamples DropRareClasses(const io::GraspSamples& samples, std::int64_t min_frames,

@@ -13,11 +13,12 @@
 #include <nlohmann/json.hpp>
 
 #include "handpose/io/grasp_samples.hpp"
+#include "handpose/io/formats.hpp"
 
 namespace handpose::eval {
 
-inline constexpr const char* kFoldPredictionsFormat = "handpose.fold_predictions";
-inline constexpr int kFoldPredictionsVersion = 1;
+using io::kFoldPredictionsFormat;
+using io::kFoldPredictionsVersion;
 inline constexpr const char* kFoldDoneMarker = "DONE";
 
 struct FoldOutput {

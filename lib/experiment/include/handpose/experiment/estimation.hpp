@@ -13,6 +13,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "handpose/core/config_dir.hpp"
 #include "handpose/experiment/plan.hpp"
 
 namespace handpose::experiment {
@@ -21,7 +22,7 @@ struct EstimationOptions {
   std::string train, test;  // handpose.session files; test empty with loto
   bool loto = false;
   std::filesystem::path report;
-  std::string hand_model = "configs/hand/default-48dof.toml";
+  std::string hand_model = ShippedConfigOrDefault("hand/default-48dof.toml");  // core/config_dir.hpp
   std::vector<std::string> methods = {"linear", "quadratic", "cubic", "nn", "pcb_ik", "ceres_ik"};
   int pcb_iterations = 100;
   int timing_repeats = 21;

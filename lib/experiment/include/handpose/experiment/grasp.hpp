@@ -12,6 +12,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "handpose/core/config_dir.hpp"
 #include "handpose/eval/grasp_report.hpp"
 #include "handpose/experiment/plan.hpp"
 
@@ -24,9 +25,9 @@ struct GraspOptions {
   std::string folds_file;         // a fold plan to use instead of making one
   std::vector<std::string> networks = {"hand", "gaze", "combined"};
   int epochs = 0, sequence_length = 0, frame_stride = 1;  // 0: the network config's
-  // Folder of <network><suffix>.toml (relative: to the working directory, as the tool's other
-  // defaults); it must exist when a network is trained. "" = prediction's built-in configs.
-  std::string train_configs = "configs/train";
+  // Folder of <network><suffix>.toml; it must exist when a network is trained. Default: the
+  // shipped configs/train (core/config_dir.hpp). "" = prediction's built-in configs.
+  std::string train_configs = ShippedConfigOrDefault("train");
   std::string config_suffix;
   std::string checkpoint = "last";  // last | best
   std::filesystem::path report;

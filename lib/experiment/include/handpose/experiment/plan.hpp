@@ -17,11 +17,12 @@
 #include <vector>
 
 #include <nlohmann/json.hpp>
+#include "handpose/io/formats.hpp"
 
 namespace handpose::experiment {
 
-inline constexpr const char* kRunRecordFormat = "handpose.crossval_run";
-inline constexpr int kRunRecordVersion = 1;
+using io::kRunRecordFormat;
+using io::kRunRecordVersion;
 
 struct PlannedFold {
   int index = 0;

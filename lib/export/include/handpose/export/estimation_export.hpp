@@ -8,7 +8,7 @@
 
 #include "handpose/core/provenance.hpp"
 #include "handpose/estimation/model_file.hpp"
-#include "handpose/io/touch_log.hpp"
+#include "handpose/touch/touch_log.hpp"
 #include "handpose/runtime/estimation_model.hpp"
 
 namespace handpose::exporter {

@@ -11,7 +11,7 @@
 
 #include <Eigen/Core>
 
-#include "handpose/io/gaze.hpp"
+#include "handpose/eyetracking/gaze.hpp"
 
 namespace handpose::gaze {
 

@@ -16,9 +16,9 @@
 
 #include "handpose/gaze/detector.hpp"
 #include "handpose/gaze/recording.hpp"
-#include "handpose/io/gaze_preprocess.hpp"
+#include "handpose/gaze/gaze_preprocess.hpp"
 #include "handpose/io/grasp_samples.hpp"
-#include "handpose/io/leap.hpp"
+#include "handpose/mocap/leap.hpp"
 
 namespace handpose::gaze {
 
@@ -28,8 +28,8 @@ struct PrepareOptions {
   int crop_size_px = 0;        // hand crop output size; 0 = image_size_px
   double crop_fraction = 0.5;  // crop side as a fraction of min(frame width, height)
   std::filesystem::path segmenter;  // HandSegmenter model; empty = no hand crops
-  double min_confidence = io::kPupilMinConfidence;
-  io::FrameResampling resampling = io::FrameResampling::kIntervalMean;
+  double min_confidence = kPupilMinConfidence;
+  FrameResampling resampling = FrameResampling::kIntervalMean;
   std::size_t box_hold_frames = 0;  // reuse the last box this many frames (detector dropouts)
   RecordingLoadOptions load;
   // A Darknet detector instead of the recording's box file (both or neither).
@@ -86,7 +86,7 @@ VrRecordingInput ReadVrRecordingDescriptor(const std::filesystem::path& path);
 struct VrPrepareOptions {
   double fps = 30;          // row rate
   double max_gap_s = 0;     // nearest Leap frame / gaze sample accepted; <= 0: half a row interval
-  double min_confidence = io::kPupilMinConfidence;
+  double min_confidence = kPupilMinConfidence;
   io::Leap24DOptions leap;
 };
 

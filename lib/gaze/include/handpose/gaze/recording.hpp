@@ -12,7 +12,7 @@
 
 #include "handpose/gaze/video.hpp"
 #include "handpose/io/annotations.hpp"
-#include "handpose/io/gaze.hpp"
+#include "handpose/eyetracking/gaze.hpp"
 
 namespace handpose::gaze {
 

@@ -13,11 +13,10 @@
 #include <Eigen/Core>
 
 #include "handpose/core/provenance.hpp"
+#include "handpose/io/formats.hpp"
 
 namespace handpose::io {
 
-inline constexpr const char* kGraspSamplesFormat = "handpose.grasp_samples";
-inline constexpr int kGraspSamplesVersion = 1;
 inline constexpr int kVrHandDims = 24;  // wrist, palm, palm + normal, 5 fingertips (x, y, z)
 
 // Rows of one trial are contiguous and ordered by frame_index (ValidateGraspSamples).
@@ -74,9 +73,18 @@ struct WindowRange {
 };
 std::vector<WindowRange> Windows(const GraspSamples& samples, int length);
 
+// Rows where keep[row] (trials stay contiguous and ordered; frame_index gaps appear where
+// rows were dropped). Name tables and class names are kept, so indices keep their meaning
+// across subsets. The one place that copies a row's fields (with Concatenate).
+GraspSamples SelectRows(const GraspSamples& samples, const std::vector<bool>& keep);
+
 // Rows whose trial satisfies `keep_trial[trial]`, whole trials only (windows stay valid).
-// Name tables and class names are kept, so indices keep their meaning across subsets.
 GraspSamples SelectTrials(const GraspSamples& samples, const std::vector<bool>& keep_trial);
+
+// The rows of several sample sets in one (e.g. one VR recording per file): name tables are
+// merged by name; class names must be equal and trial names distinct (InputError otherwise).
+// Images, crops, gaze and VR columns are kept when every part has them, else dropped.
+GraspSamples Concatenate(const std::vector<GraspSamples>& parts);
 
 struct ReadGraspOptions {
   bool images = true;  // false skips /frames/image and /frames/hand_crop (gaze/VR networks)

@@ -11,7 +11,7 @@
 #include <string>
 #include <vector>
 
-#include "handpose/io/touch_log.hpp"
+#include "handpose/touch/touch_log.hpp"
 
 namespace handpose::sync {
 

@@ -11,7 +11,7 @@
 
 #include <Eigen/Core>
 
-#include "handpose/io/mocap.hpp"
+#include "handpose/mocap/mocap.hpp"
 #include "handpose/kinematics/hand_model.hpp"
 
 namespace handpose::sync {

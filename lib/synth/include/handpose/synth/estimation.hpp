@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "handpose/core/provenance.hpp"
+#include "handpose/io/formats.hpp"
 
 namespace handpose::synth {
 
@@ -27,8 +28,8 @@ const std::array<unsigned, 10>& TrainingCombinations();
 inline constexpr int kTrainingTrials = 41;
 inline constexpr int kTrainingPostures = 7083;  // full-combination touch frames at scale 1
 inline constexpr int kTestKeptFrames = 2538;    // test frames in training combinations at scale 1
-inline constexpr char kTruthFormat[] = "handpose.synth_truth";
-inline constexpr int kTruthFormatVersion = 1;
+inline constexpr const char* kTruthFormat = io::kSynthTruthFormat;
+inline constexpr int kTruthFormatVersion = io::kSynthTruthFormatVersion;
 
 struct EstimationOptions {
   std::uint64_t seed = 1;

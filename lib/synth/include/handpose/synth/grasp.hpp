@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "handpose/core/provenance.hpp"
+#include "handpose/io/formats.hpp"
 
 namespace handpose::synth {
 
@@ -20,10 +21,10 @@ enum class GraspExperiment { kBottles, kStick, kTasks, kVr };
 GraspExperiment ParseGraspExperiment(const std::string& name);  // UsageError for an unknown name
 std::string_view ToString(GraspExperiment experiment);
 
-inline constexpr char kGraspTruthFormat[] = "handpose.synth_grasp_truth";
-inline constexpr int kGraspTruthFormatVersion = 1;
-inline constexpr char kGraspRecordingFormat[] = "handpose.grasp_recording";  // lib/gaze reads it
-inline constexpr char kVrGraspRecordingFormat[] = "handpose.vr_grasp_recording";
+inline constexpr const char* kGraspTruthFormat = io::kSynthGraspTruthFormat;
+inline constexpr int kGraspTruthFormatVersion = io::kSynthGraspTruthFormatVersion;
+using io::kGraspRecordingFormat;  // lib/gaze reads it
+using io::kVrGraspRecordingFormat;
 
 struct GraspOptions {
   GraspExperiment experiment = GraspExperiment::kBottles;

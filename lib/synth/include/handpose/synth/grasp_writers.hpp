@@ -13,8 +13,8 @@
 #include <Eigen/Core>
 
 #include "handpose/io/annotations.hpp"
-#include "handpose/io/gaze.hpp"
-#include "handpose/io/leap.hpp"
+#include "handpose/eyetracking/gaze.hpp"
+#include "handpose/mocap/leap.hpp"
 
 namespace handpose::synth {
 

@@ -1,0 +1,1 @@
+handpose_glob_tests(eyetracking DEPS handpose::eyetracking)

@@ -1,0 +1,1 @@
+handpose_glob_tests(mocap DEPS handpose::mocap)

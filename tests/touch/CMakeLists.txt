@@ -1,0 +1,1 @@
+handpose_glob_tests(touch DEPS handpose::touch)
