@@ -20,6 +20,7 @@
 #include <unistd.h>
 
 #include "handpose/core/error.hpp"
+#include "handpose/core/threads.hpp"
 #include "handpose/core/units.hpp"
 #include "handpose/estimation/polynomial_encoder.hpp"
 #include "synthetic_session.hpp"
@@ -29,11 +30,7 @@ namespace fs = std::filesystem;
 using namespace handpose::estimation;
 // Process CPU time on both sides (time.process_time in the peer): the machine is shared, and
 // CPU time is what a busy neighbour inflates least; every method runs on one thread.
-double CpuSeconds() {
-  timespec t{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
-  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
-}
+double CpuSeconds() { return handpose::ProcessCpuSeconds(); }
 
 double Median(std::vector<double> v) {
   std::sort(v.begin(), v.end());

@@ -20,6 +20,7 @@
 #include <nlohmann/json.hpp>
 
 #include "handpose/core/atomic_file.hpp"
+#include "handpose/core/threads.hpp"
 #include "handpose/core/error.hpp"
 #include "handpose/core/rng.hpp"
 #include "handpose/io/grasp_samples.hpp"
@@ -275,7 +276,7 @@ BENCHMARK(BM_HandEpoch_BackbonePass)->Unit(benchmark::kMillisecond)->Iterations(
 // trials that cover every class, one validation pass over the whole validation split plus the
 // checkpoints, and extrapolates: epoch = batches_per_epoch x s/batch + validation +
 // checkpoints; fold = setup + 40 epochs. Counters: wall seconds and the process's CPU share.
-double CpuSeconds() { return static_cast<double>(std::clock()) / CLOCKS_PER_SEC; }
+double CpuSeconds() { return handpose::ProcessCpuSeconds(); }
 
 void ThesisFold(benchmark::State& state, pred::NetworkKind kind) {
   const char* path = std::getenv("HANDPOSE_BENCH_SAMPLES");

@@ -28,6 +28,7 @@
 #include <fmt/format.h>
 
 #include "handpose/core/error.hpp"
+#include "handpose/core/threads.hpp"
 #include "handpose/core/rng.hpp"
 #include "handpose/io/grasp_samples.hpp"
 #include "handpose/prediction/train.hpp"
@@ -120,11 +121,7 @@ struct Setup {
   int image_features = 0;
 };
 
-double CpuSeconds() {
-  timespec t{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
-  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
-}
+double CpuSeconds() { return handpose::ProcessCpuSeconds(); }
 
 // --fold-estimate: the CPU cost of one thesis-sized fold (experiments/README: the bottles fold
 // holding out O1, 44,746 training and 14,451 validation frames, 40 epochs, batch 32) per

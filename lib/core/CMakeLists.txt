@@ -1,6 +1,6 @@
 handpose_add_library(core
   SOURCES src/error.cpp src/logging.cpp src/sha256.cpp src/atomic_file.cpp src/provenance.cpp
-          src/rng.cpp src/units.cpp src/threads.cpp src/progress.cpp
+          src/rng.cpp src/units.cpp src/threads.cpp src/progress.cpp src/unique_names.cpp
           ${CMAKE_BINARY_DIR}/generated/git_version.cpp
   DEPS fmt::fmt nlohmann_json::nlohmann_json Threads::Threads)
 add_dependencies(handpose_core handpose_git_version)

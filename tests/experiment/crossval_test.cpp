@@ -37,7 +37,7 @@ json ReadJson(const fs::path& p) { return json::parse(testing::ReadText(p)); }
 // command line it ran, wall-clock seconds, and the thread count (checked on its own).
 json Strip(json j) {
   if (j.is_object()) {
-    for (const char* k : {"created_utc", "command_line", "seconds", "train_seconds", "fold_runs", "threads"}) j.erase(k);
+    for (const char* k : {"created_utc", "command_line", "seconds", "cpu_seconds", "train_seconds", "fold_runs", "threads"}) j.erase(k);
     for (auto& [key, value] : j.items()) value = Strip(value);
   } else if (j.is_array()) {
     for (auto& v : j) v = Strip(v);

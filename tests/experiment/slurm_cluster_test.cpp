@@ -344,7 +344,7 @@ TEST_F(LocalSlurm, SbatchRefusingAJobIsAnErrorWithItsMessage) {
 // it ran and wall-clock seconds.
 json Strip(json j) {
   if (j.is_object()) {
-    for (const char* k : {"created_utc", "command_line", "seconds", "train_seconds", "fold_runs",
+    for (const char* k : {"created_utc", "command_line", "seconds", "cpu_seconds", "train_seconds", "fold_runs",
                           "seconds_before_resume", "resumed"})
       j.erase(k);
     for (auto& [key, value] : j.items()) value = Strip(value);

@@ -5,12 +5,13 @@
 # preset (clang, -fsanitize=fuzzer,address,undefined) adds one fuzz_<target>
 # executable per target for scripts/fuzz.
 option(HANDPOSE_FUZZ "Build the libFuzzer executables (clang only; the fuzz preset)" OFF)
-if(NOT TARGET handpose::io OR NOT TARGET handpose::sync OR NOT TARGET handpose::runtime)
+if(NOT TARGET handpose::io OR NOT TARGET handpose::estimation OR NOT TARGET handpose::sync
+   OR NOT TARGET handpose::runtime)
   return()
 endif()
 file(GLOB fuzz_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_fuzz.cpp)
 list(SORT fuzz_sources)
-set(fuzz_deps handpose::io handpose::sync handpose::runtime)
+set(fuzz_deps handpose::io handpose::estimation handpose::sync handpose::runtime)
 
 add_executable(handpose-fuzz-replay replay_main.cpp fuzz_support.cpp ${fuzz_sources})
 target_link_libraries(handpose-fuzz-replay PRIVATE ${fuzz_deps})
@@ -34,6 +35,8 @@ foreach(src IN LISTS fuzz_sources)
       target_include_directories(fuzz_${name} PRIVATE ${PROJECT_SOURCE_DIR}/lib/sync/include)
       target_compile_definitions(fuzz_${name} PRIVATE HANDPOSE_CONFIG_DIR="${PROJECT_SOURCE_DIR}/configs")
       target_link_libraries(fuzz_${name} PRIVATE handpose::io PkgConfig::TOMLPP)
+    elseif(name STREQUAL "h5_files")
+      target_link_libraries(fuzz_${name} PRIVATE handpose::io handpose::estimation)
     else()
       target_link_libraries(fuzz_${name} PRIVATE handpose::io handpose::runtime)
     endif()

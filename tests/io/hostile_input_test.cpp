@@ -274,8 +274,8 @@ TEST(HostileInput, ADirectoryIsNotAnEmptyFile) {
 
 TEST(HostileInput, C3dDuplicateLabelsAreRenamedUniquely) {
   // 20,400 equal labels (a 347 KB file) took 37 s: each rename probed every
-  // earlier suffix. The renaming itself is checked here; the linear cost is
-  // what lets this test finish in well under a second.
+  // earlier suffix. The reader's renaming is checked here; its cost is counted in
+  // tests/core/unique_names_test.cpp (MakeNamesUnique, which the reader uses).
   TempDir tmp;
   const int n = 20400;
   MocapRecording rec = MakeEmptyRecording(1, std::vector<std::string>(n, "A"), 100.0);

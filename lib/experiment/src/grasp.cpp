@@ -9,6 +9,7 @@
 
 #include "handpose/core/atomic_file.hpp"
 #include "handpose/core/error.hpp"
+#include "handpose/core/threads.hpp"
 #include "handpose/core/logging.hpp"
 #include "handpose/core/progress.hpp"
 #include "handpose/eval/class_grouping.hpp"
@@ -249,6 +250,7 @@ void RunFoldOn(const GraspOptions& o, const PreparedGrasp& p, int k) {
     json info = json::object();
     const double earlier_s = EarlierSeconds(dir, network);
     const auto t0 = std::chrono::steady_clock::now();
+    const double cpu0 = ProcessCpuSeconds();
     const auto elapsed = [&] { return earlier_s + std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
     PredictorRun run{&train, &out.test, dir / "models" / network, prov};
     try {
@@ -261,10 +263,13 @@ void RunFoldOn(const GraspOptions& o, const PreparedGrasp& p, int k) {
       throw;
     }
     info["seconds"] = elapsed();
+    // This process's part only (a resumed fold's earlier CPU is not recorded): the figure
+    // to size cluster jobs by, as wall time on a shared node also counts the neighbours.
+    info["cpu_seconds"] = ProcessCpuSeconds() - cpu0;
     if (earlier_s > 0) info["seconds_before_resume"] = earlier_s;
     const eval::ErrorRates e = eval::ComputeErrors(out.test.label, eval::Argmax(out.likelihoods.back()));
-    LogInfo("fold {} ({}) {}: error {:.3f}, grasp error {:.3f} ({:.1f} s)", k, fold.name, network, e.error, e.grasp_error,
-            info["seconds"].get<double>());
+    LogInfo("fold {} ({}) {}: error {:.3f}, grasp error {:.3f} ({:.1f} s, {:.1f} CPU-s)", k, fold.name, network, e.error,
+            e.grasp_error, info["seconds"].get<double>(), info["cpu_seconds"].get<double>());
     out.info["networks"][network] = info;
   }
   out.test.provenance = prov;

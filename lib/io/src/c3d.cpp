@@ -11,13 +11,12 @@
 #include <limits>
 #include <map>
 #include <set>
-#include <unordered_map>
-#include <unordered_set>
 
 #include <fmt/format.h>
 
 #include "handpose/core/atomic_file.hpp"
 #include "handpose/core/error.hpp"
+#include "handpose/core/unique_names.hpp"
 #include "handpose/core/units.hpp"
 #include "input_limits.hpp"
 
@@ -492,26 +491,15 @@ MocapRecording ReadC3d(const std::filesystem::path& path) {
   }
   labels.resize(static_cast<std::size_t>(num_points));
   const std::string prefix = CommonPrefix(labels);
-  {
-    std::unordered_set<std::string> seen;
-    // Next suffix to try per base label: each probe that fails hits a distinct
-    // existing name "base_n", so renaming k duplicates costs O(k), not O(k^2).
-    std::unordered_map<std::string, int> next_suffix;
-    for (std::size_t i = 0; i < labels.size(); ++i) {
-      labels[i] = StripPrefix(labels[i], prefix);
-      if (labels[i].empty()) {
-        labels[i] = fmt::format("POINT{}", i + 1);
-        rec.repairs.Add("c3d.label_empty_named_by_index");
-      }
-      if (!seen.insert(labels[i]).second) {
-        int& n = next_suffix.try_emplace(labels[i], 2).first->second;
-        while (seen.count(fmt::format("{}_{}", labels[i], n))) ++n;
-        labels[i] = fmt::format("{}_{}", labels[i], n++);
-        seen.insert(labels[i]);
-        rec.repairs.Add("c3d.label_duplicate_renamed");
-      }
+  for (std::size_t i = 0; i < labels.size(); ++i) {
+    labels[i] = StripPrefix(labels[i], prefix);
+    if (labels[i].empty()) {
+      labels[i] = fmt::format("POINT{}", i + 1);
+      rec.repairs.Add("c3d.label_empty_named_by_index");
     }
   }
+  if (const std::int64_t renamed = MakeNamesUnique(labels).renamed; renamed > 0)
+    rec.repairs.Add("c3d.label_duplicate_renamed", renamed);
   if (!prefix.empty()) {
     rec.metadata.subject = prefix.substr(0, prefix.size() - 1);
   } else if (params.Count("SUBJECTS:USED").value_or(0) == 1) {
