@@ -64,3 +64,6 @@ if(HANDPOSE_BUILD_BENCH)
 endif()
 
 include(GNUInstallDirs)
+# The shipped configs travel with installed tools (handpose/core/config_dir.hpp looks in
+# <prefix>/share/handpose/configs).
+install(DIRECTORY configs/ DESTINATION ${CMAKE_INSTALL_DATADIR}/handpose/configs)

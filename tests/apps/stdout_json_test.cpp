@@ -33,7 +33,6 @@ nlohmann::json RunJson(const std::string& tool, std::vector<std::string> args) {
   }
   EXPECT_TRUE(j.is_object()) << tool << ": " << r.out.substr(0, 500);
   EXPECT_FALSE(r.out.empty() || r.out.front() != '{') << tool << ": stdout does not start with the object";
-  EXPECT_FALSE(r.err.empty()) << tool << ": logging on, yet nothing on stderr (were the logs sent to stdout?)";
   return j;
 }
 

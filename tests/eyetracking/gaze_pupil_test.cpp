@@ -90,7 +90,7 @@ TEST(PupilGaze, CountsAndSumsAgreeWithPythonCsv) {
     EXPECT_EQ(rec.samples.size(), static_cast<std::size_t>(ref[0])) << sub;
     EXPECT_DOUBLE_EQ(rec.duration_s(), ref[1]) << sub;
     EXPECT_EQ(rec.samples.size() - CountEye(rec, GazeEye::kBinocular), static_cast<std::size_t>(ref[2])) << sub;
-    const auto kept = DropLowConfidence(rec, 0.6);
+    const auto kept = gaze::DropLowConfidence(rec, 0.6);
     ASSERT_EQ(kept.samples.size(), static_cast<std::size_t>(ref[3])) << sub;
     double sum_y = 0;
     for (const auto& s : kept.samples) sum_y += s.position_norm.y();

@@ -160,7 +160,7 @@ Tree ReadTree(const fs::path& path) {
     std::fprintf(stderr, "fuzz h5_files: cannot open the template %s\n", path.c_str());
     std::abort();
   }
-  H5Ovisit(file, H5_INDEX_NAME, H5_ITER_INC, CollectObject, &tree, H5O_INFO_BASIC);
+  H5Ovisit(file, H5_INDEX_NAME, H5_ITER_INC, CollectObject, &tree);
   H5Fclose(file);
   return tree;
 }

@@ -15,6 +15,8 @@
 namespace handpose::gaze {
 namespace {
 
+using namespace handpose::io;  // the readers and recording types the preprocessing takes
+
 namespace fs = std::filesystem;
 
 // 60 Hz trace with position (t, 2t)/10 and confidence alternating 0.9 / 0.3,

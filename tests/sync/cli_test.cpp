@@ -4,6 +4,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "handpose/io/formats.hpp"
 #include "handpose/io/h5_file.hpp"
 #include "sim_session.hpp"
 #include "testing/testing.hpp"
@@ -38,16 +39,16 @@ TEST(SyncCli, SynchronizesASessionAndReportsTheOffset) {
   EXPECT_GT(j["reference_offset_se_s"].get<double>(), 0.0);
   EXPECT_LE(j["reference_offset_se_s"].get<double>(), j["offset_se_s"].get<double>() * (1 + 1e-9));
   // The event clock fit ran and reports its uncertainty.
-  EXPECT_NE(r.out.find("touch-down and"), std::string::npos) << r.out;
+  EXPECT_NE(r.err.find("touch-down and"), std::string::npos) << r.err;
   EXPECT_TRUE(j["event_refinement"].get<bool>());
   EXPECT_GT(j["offset_se_s"].get<double>(), 0.0);
   EXPECT_LT(j["offset_se_s"].get<double>(), 0.01);
   EXPECT_GT(j["events_matched"].get<int>(), 16);
   EXPECT_EQ(j["clock_source"].get<std::string>(), "trajectory");
-  EXPECT_NE(r.out.find("from the paths of"), std::string::npos) << r.out;
+  EXPECT_NE(r.err.find("from the paths of"), std::string::npos) << r.err;
   EXPECT_EQ(j["trial_source"].get<std::string>(), "contact_gaps");
   EXPECT_GT(j["trials"].get<int>(), 1);
-  io::H5Reader h5(out, "handpose.session", 1);
+  io::H5Reader h5(out, io::kSessionFormat, io::kSessionFormatVersion);
   const Provenance p = h5.ReadProvenance();
   EXPECT_EQ(p.tool, "handpose-sync");
   EXPECT_GE(p.inputs.size(), 4u);  // descriptor, mocap, touch log, hand model
@@ -97,7 +98,8 @@ TEST(SyncCli, MissingFilesAndNonOverlapFail) {
   handpose::testing::WriteText(dir / "a" / "session.toml", toml);
   r = RunApp("handpose-sync", {(dir / "a").string(), "--out", (dir / "x.h5").string()});
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_NE(r.err.find("sync.max_ofset_s: unknown key"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("[sync]: unknown key 'max_ofset_s' (line"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("did you mean 'max_offset_s'?"), std::string::npos) << r.err;
 }
 
 }  // namespace

@@ -236,12 +236,12 @@ TEST(SyncPipeline, BadInputsGiveClearErrors) {
     handpose::testing::WriteText(dir / "session.toml", t);
   };
   with("max_offset_s = 15.0", "max_offset_s = 15.0\ncontact_hieght_mm = 5");
-  EXPECT_NE(ErrorOf(dir.path()).find("contact_hieght_mm: unknown key"), std::string::npos) << ErrorOf(dir.path());
+  EXPECT_NE(ErrorOf(dir.path()).find("unknown key 'contact_hieght_mm'"), std::string::npos) << ErrorOf(dir.path());
   with("file = \"touch.csv\"", "file = \"nothere.csv\"");
   EXPECT_NE(ErrorOf(dir.path()).find("nothere.csv"), std::string::npos);
   // The search window cannot reach the true offset: the logs do not overlap.
   with("max_offset_s = 15.0", "max_offset_s = 1.0\n[sync.x]");
-  EXPECT_NE(ErrorOf(dir.path()).find("sync.x"), std::string::npos);
+  EXPECT_NE(ErrorOf(dir.path()).find("[sync]: unknown key 'x'"), std::string::npos) << ErrorOf(dir.path());
   handpose::testing::WriteText(dir / "session.toml", good);
   const std::string csv = handpose::testing::ReadText(dir / "touch.csv");
   // Empty touch log (header only).
