@@ -42,9 +42,12 @@ std::string EncoderFitOptions::Validate() const {
 }
 
 std::string EncoderFitSummary::BriefReport() const {
-  const double mean_rmse = train_rmse.size() > 0 ? train_rmse.mean() : 0.0;
-  return fmt::format("{} samples x {} features: numerical rank {}, condition {:.3g}, mean training RMSE {:.4g}, {:.3f} s",
-                     num_samples, num_features, numerical_rank, condition_number, mean_rmse, fit_seconds);
+  // The per-DOF RMSEs mix rad and cm, so the log gives their range, not a mean across units.
+  const double lo = train_rmse.size() > 0 ? train_rmse.minCoeff() : 0.0;
+  const double hi = train_rmse.size() > 0 ? train_rmse.maxCoeff() : 0.0;
+  return fmt::format("{} samples x {} features: numerical rank {}, condition {:.3g}, training RMSE per DOF {:.4g} .. {:.4g} "
+                     "(rad or cm), {:.3f} s",
+                     num_samples, num_features, numerical_rank, condition_number, lo, hi, fit_seconds);
 }
 
 PolynomialEncoder::PolynomialEncoder(Encoding encoding, Eigen::MatrixXd coefficients, std::vector<bool> wraps,

@@ -486,8 +486,18 @@ json EstimationResults(const EvaluationResult& r, const estimation::PoseLayout& 
     jm[kLabelsStreaming]["relabels"] = {{"count", m.relabels_streaming}};
     if (r.fit_summaries.contains(m.name)) {
       const auto& s = r.fit_summaries.at(m.name);
+      // Per-DOF training RMSEs come in rad (angles) and cm (root translation): one mean per unit.
+      double sum_rad = 0, sum_cm = 0;
+      int n_rad = 0, n_cm = 0;
+      for (Eigen::Index d = 0; d < s.train_rmse.size(); ++d) {
+        const bool angular = static_cast<std::size_t>(d) < layout.angular.size() && layout.angular[static_cast<std::size_t>(d)];
+        (angular ? sum_rad : sum_cm) += s.train_rmse[d];
+        ++(angular ? n_rad : n_cm);
+      }
       jm["fit"] = {{"num_samples", s.num_samples}, {"num_features", s.num_features}, {"numerical_rank", s.numerical_rank},
-                   {"condition_number", s.condition_number}, {"train_rmse_mean", s.train_rmse.mean()}};
+                   {"condition_number", s.condition_number},
+                   {"train_rmse_mean_rad", n_rad > 0 ? json(sum_rad / n_rad) : json(nullptr)},
+                   {"train_rmse_mean_cm", n_cm > 0 ? json(sum_cm / n_cm) : json(nullptr)}};
     }
     if (r.holdout.contains(m.name)) {
       const auto& h = r.holdout.at(m.name);
