@@ -68,7 +68,7 @@ void Run(const Options& o, cli::RunContext& ctx) {
   HumanSummary(quiet, "%s: offset %+.4f s, drift %+.2f ppm (line %+.2f +- %.2f), mismatch minimum %.4f, margin to the "
               "second-best basin %.4f (at %+.3f s)\n",
               d.name.c_str(), r.clock.offset_s, r.clock.drift_ppm, r.clock.line_drift_ppm, r.clock.drift_se_ppm,
-              r.clock.mismatch_min, r.clock.global.margin, r.clock.global.second_offset_s);
+              r.clock.mismatch_minimum, r.clock.global.margin, r.clock.global.second_offset_s);
   if (r.events.ok)
     HumanSummary(quiet, "%s: from %d touch-down and %d lift-off events (threshold %.2f mm): offset %+.5f +- %.5f s, drift %+.2f "
                 "+- %.2f ppm%s, residual sigma %.2f ms, begin-end intercepts %+.2f ms\n",
@@ -112,7 +112,7 @@ void Run(const Options& o, cli::RunContext& ctx) {
   s["trial_source"] = r.trials.source;
   s["frames_outside_trials"] = r.frames_outside_trials;
   s["events_matched"] = r.events.matched_begins + r.events.matched_ends;
-  s["mismatch_min"] = r.clock.mismatch_min;
+  s["mismatch_min"] = r.clock.mismatch_minimum;
   s["margin"] = r.clock.global.margin;
   s["second_best_offset_s"] = r.clock.global.second_offset_s;
   s["contact_threshold_mm"] = r.contact_threshold_mm;

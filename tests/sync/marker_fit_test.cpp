@@ -114,7 +114,7 @@ TEST(MarkerFit, MarkersOnlySessionSynchronizes) {
   so.marker_fit.calibration_frames = 12;
   const SyncResult r = SynchronizeSession(ReadSessionDescriptor(dir.path()), so);
   std::printf("markers only: offset err %.3f ms, margin %.3f, mismatch %.4f, threshold %.2f mm, tablet rms %.2f mm, agreement %.4f, "
-              "plane inliers %d rms %.2f mm\n", (r.clock.offset_s - truth.offset_s) * 1000, r.clock.global.margin, r.clock.mismatch_min,
+              "plane inliers %d rms %.2f mm\n", (r.clock.offset_s - truth.offset_s) * 1000, r.clock.global.margin, r.clock.mismatch_minimum,
               r.contact_threshold_mm, r.tablet_fit_rms_mm, r.labels.agreement, r.plane.inliers, r.plane.rms_mm);
   EXPECT_EQ(r.pose_source, "markers");
   // 16 s hold only ~10 tap episodes and marker-fitted fingertips carry per-finger

@@ -143,9 +143,9 @@ TEST(SyncAgainstSynthTruth, Seed62TestSessionFindsTheScreenPlane) {
   const Eigen::Vector3d n_est = r.tablet.mocap_from_tablet_r.col(2).normalized();
   const double angle_deg = std::acos(std::min(1.0, std::abs(n_true.dot(n_est)))) / kRadPerDeg;
   std::printf("seed 62 test: plane normal %.3f deg from the truth, mismatch %.4f, margin %.4f\n", angle_deg,
-              r.clock.mismatch_min, r.clock.global.margin);
+              r.clock.mismatch_minimum, r.clock.global.margin);
   EXPECT_LT(angle_deg, 1.0);
-  EXPECT_LT(r.clock.mismatch_min, 0.2);
+  EXPECT_LT(r.clock.mismatch_minimum, 0.2);
   const Score s = ScoreAgainstTruth(r, dir / "truth" / "test.h5");
   EXPECT_LE(std::abs(s.ref_err_ms), 3.0 * s.ref_se_ms);
 }

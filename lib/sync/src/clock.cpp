@@ -213,7 +213,7 @@ OffsetEstimate SearchOffset(const CountSignal& mocap, const CountSignal& touch, 
     e.offset_s = (static_cast<double>(lo + a) + static_cast<double>(lo + b)) / 2.0 * tick;
   }
   e.plateau_ms = run_hi - run_lo + 1;
-  e.mismatch_min = best_f;
+  e.mismatch_minimum = best_f;
   e.overlap_s = static_cast<double>(e.curve.overlap_ms[static_cast<std::size_t>(best)]) * tick;
   const std::int64_t basin = Ms(o.basin_halfwidth_s);
   double second = 2.0;
@@ -260,7 +260,7 @@ ClockFit FitClock(const std::vector<double>& mocap_time_s, const std::vector<int
   const CountSignal touch = MakeCountSignal(touch_time_s, touch_count);
   fit.global = SearchOffset(mocap, touch, offset_options, context);
   fit.offset_s = fit.global.offset_s;
-  fit.mismatch_min = fit.global.mismatch_min;
+  fit.mismatch_minimum = fit.global.mismatch_minimum;
   const CountSignal fine_mocap = MakeCountSignal(mocap_time_s, mocap_count, 1.0, d.refine_tick_s);
   auto final_search = [&](double ppm, double center) {
     OffsetOptions ro = offset_options;
@@ -273,7 +273,7 @@ ClockFit FitClock(const std::vector<double>& mocap_time_s, const std::vector<int
         SearchOffset(fine_mocap, MakeCountSignal(touch_time_s, touch_count, 1.0 + ppm * 1e-6, d.refine_tick_s), ro, context);
     fit.drift_ppm = ppm;
     fit.offset_s = re.offset_s;
-    fit.mismatch_min = re.mismatch_min;
+    fit.mismatch_minimum = re.mismatch_minimum;
   };
   if (!fit_drift || touch_time_s.empty()) {
     final_search(0.0, fit.global.offset_s);

@@ -584,7 +584,7 @@ void SearchClock(SessionWork& w) {
   if (o.refine_events) RefineClockWithEvents(w);
   w.touch_to_mocap_scale = 1.0 + r.clock.drift_ppm * 1e-6;
   LogInfo("{}: clock offset {:+.4f} s, drift {:+.2f} ppm, mismatch {:.4f}, margin {:.4f}", w.descriptor.name,
-          r.clock.offset_s, r.clock.drift_ppm, r.clock.mismatch_min, r.clock.global.margin);
+          r.clock.offset_s, r.clock.drift_ppm, r.clock.mismatch_minimum, r.clock.global.margin);
 }
 
 // ---- §4a in-plane tablet pose: touches (T, cm) -> in-contact fingertips (plane coordinates) ----
@@ -1120,7 +1120,7 @@ void ValidateSession(const SyncResult& r) {
         fail(fmt::format("frame {} finger {}", i, f), "contact, touch_in and contact_id disagree");
     }
   }
-  for (double v : {r.clock.offset_s, r.clock.drift_ppm, r.clock.mismatch_min, r.clock.global.margin, r.labels.agreement})
+  for (double v : {r.clock.offset_s, r.clock.drift_ppm, r.clock.mismatch_minimum, r.clock.global.margin, r.labels.agreement})
     if (!std::isfinite(v)) fail("/sync", "NaN");
 }
 
@@ -1145,7 +1145,7 @@ void WriteSyncedSession(const fs::path& path, const SessionDescriptor& d, const 
   h5.WriteVector("touch_time_s", r.touch_time_s, "s");
   h5.WriteScalar("sync/offset_s", r.clock.offset_s, "s");
   h5.WriteScalar("sync/drift_ppm", r.clock.drift_ppm, "ppm");
-  h5.WriteScalar("sync/mismatch_min", r.clock.mismatch_min, "1");
+  h5.WriteScalar("sync/mismatch_min", r.clock.mismatch_minimum, "1");
   h5.WriteScalar("sync/margin", r.clock.global.margin, "1");
   h5.WriteScalar("sync/label_agreement", r.labels.agreement, "1");
   h5.WriteScalar("sync/coarse_offset_s", r.coarse_offset_s, "s");

@@ -63,8 +63,8 @@ struct OffsetOptions {
 struct OffsetEstimate {
   double offset_s = 0.0;       // basin centre (OffsetOptions::basin_level)
   double argmin_offset_s = 0.0;  // middle of the run of minimal offsets
-  double mismatch_min = 1.0;   // fraction of overlap ms with different counts
-  double margin = 0.0;         // best fraction outside the basin minus mismatch_min
+  double mismatch_minimum = 1.0;  // the curve's minimum: fraction of overlap ms with different counts
+  double margin = 0.0;         // best fraction outside the basin minus mismatch_minimum
   double second_offset_s = 0.0;
   int plateau_ms = 1;          // length of the run of minimal offsets
   double overlap_s = 0.0;
@@ -91,7 +91,7 @@ struct ClockFit {
   double drift_ppm = 0.0;      // applied drift (0 when not significant)
   double line_drift_ppm = 0.0; // slope of the window line, applied or not
   double drift_se_ppm = 0.0;   // its standard error (inf with < 3 windows)
-  double mismatch_min = 1.0;  // at the final (offset, drift)
+  double mismatch_minimum = 1.0;  // the mismatch at the final (offset, drift)
   OffsetEstimate global;      // the drift-free search
   std::vector<double> window_center_s, window_offset_s;  // local offsets (touch clock)
   int windows_used = 0;
