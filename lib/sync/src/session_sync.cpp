@@ -900,10 +900,10 @@ struct LabelledFrames {
 
 // Mocap poses with the root in T (rows of frames without a pose unset).
 Eigen::MatrixXd PosesInTablet(const SessionWork& w) {
-  Eigen::MatrixXd qt(w.num_frames, w.model.num_dofs());
+  Eigen::MatrixXd poses(w.num_frames, w.model.num_dofs());
   for (int i = 0; i < w.num_frames; ++i)
-    if (w.kin.valid[static_cast<std::size_t>(i)]) qt.row(i) = RootToTablet(w.result.tablet, w.kin.q.row(i).transpose()).transpose();
-  return qt;
+    if (w.kin.valid[static_cast<std::size_t>(i)]) poses.row(i) = RootToTablet(w.result.tablet, w.kin.q.row(i).transpose()).transpose();
+  return poses;
 }
 
 // The minimum-total-distance assignment of a row's contacts (at most five) to the
@@ -959,8 +959,8 @@ LabelledFrames LabelFrames(SessionWork& w) {
   SyncResult& r = w.result;
   const kinematics::HandModel& model = w.model;
   const int n = w.num_frames;
-  const int nd = model.num_dofs();
-  const Eigen::MatrixXd qt = PosesInTablet(w);
+  const int num_dofs = model.num_dofs();
+  const Eigen::MatrixXd tablet_poses = PosesInTablet(w);
   LabelledFrames frames;
   for (std::size_t k = 0; k < w.touch.frames.size(); ++k) {
     const auto& fr = w.touch.frames[k];
@@ -979,9 +979,9 @@ LabelledFrames LabelFrames(SessionWork& w) {
       continue;
     }
     const double weight = x - i0;
-    Eigen::VectorXd q = qt.row(i0).transpose();
-    for (int j = 0; j < nd; ++j) {
-      const double a = qt(i0, j), b = qt(i1, j);
+    Eigen::VectorXd q = tablet_poses.row(i0).transpose();
+    for (int j = 0; j < num_dofs; ++j) {
+      const double a = tablet_poses(i0, j), b = tablet_poses(i1, j);
       q[j] = model.wrap_mask()[static_cast<std::size_t>(j)] ? WrapAngleRad(a + weight * WrapAngleRad(b - a))
                                                             : a + weight * (b - a);
     }
@@ -1002,11 +1002,11 @@ void WriteRowsAndTrials(SessionWork& w, const LabelledFrames& frames) {
   const SessionDescriptor& d = w.descriptor;
   SyncResult& r = w.result;
   const int rows = static_cast<int>(frames.touch_frame.size());
-  const int nd = w.model.num_dofs();
+  const int num_dofs = w.model.num_dofs();
   r.touch_in.setConstant(rows, 10, -1.0);
   r.contact.setZero(rows, kNumFingers);
   r.contact_id.setConstant(rows, kNumFingers, -1);
-  r.pose.resize(rows, nd);
+  r.pose.resize(rows, num_dofs);
   r.wrist_cm.resize(rows, 3);
   std::vector<int> row_contacts;
   for (int i = 0; i < rows; ++i) {
@@ -1068,11 +1068,11 @@ void WriteLabels(SessionWork& w, LabelledFrames& frames) {
 // §6-7: the result's rows, trials, labels and DOF names; refuses a session without a row.
 void WriteFrames(SessionWork& w, LabelledFrames& frames) {
   SyncResult& r = w.result;
-  const int nd = w.model.num_dofs();
+  const int num_dofs = w.model.num_dofs();
   WriteRowsAndTrials(w, frames);
   WriteLabels(w, frames);
   r.dof_names = w.model.dof_names();
-  for (int j = 0; j < nd; ++j) r.dof_units.push_back(w.model.angular_mask()[static_cast<std::size_t>(j)] ? "rad" : "cm");
+  for (int j = 0; j < num_dofs; ++j) r.dof_units.push_back(w.model.angular_mask()[static_cast<std::size_t>(j)] ? "rad" : "cm");
   if (frames.touch_frame.empty())
     throw InputError::At(w.context, "synchronised frames", "touch frames inside the motion capture with a valid pose",
                          fmt::format("none ({} outside, {} next to invalid mocap frames)", r.frames_outside,
