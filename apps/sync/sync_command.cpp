@@ -112,7 +112,7 @@ void Run(const Options& o, cli::RunContext& ctx) {
   s["trial_source"] = r.trials.source;
   s["frames_outside_trials"] = r.frames_outside_trials;
   s["events_matched"] = r.events.matched_begins + r.events.matched_ends;
-  s["mismatch_min"] = r.clock.mismatch_minimum;
+  s["mismatch_minimum"] = r.clock.mismatch_minimum;  // not "_min": that suffix means minutes here
   s["margin"] = r.clock.global.margin;
   s["second_best_offset_s"] = r.clock.global.second_offset_s;
   s["contact_threshold_mm"] = r.contact_threshold_mm;
