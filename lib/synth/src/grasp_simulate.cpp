@@ -3,7 +3,10 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <functional>
+#include <memory>
 #include <numeric>
+#include <optional>
 #include <set>
 
 #include <fmt/format.h>
@@ -345,360 +348,502 @@ struct Context {
   std::vector<std::string> annotated;  // annotated class names
 };
 
-GraspRecordingSummary WriteRecording(const Context& ctx, const RecordingPlan& plan, int rec_index, Progress* progress,
-                                     std::vector<double>* leads) {
+// The annotated frame of an event, as a labeller marks it: the first frame at or after it.
+std::int64_t FrameAtOrAfter(double t_s, double fps, std::int64_t num_frames) {
+  return std::clamp<std::int64_t>(static_cast<std::int64_t>(std::ceil(t_s * fps - 1e-9)), 0, num_frames - 1);
+}
+
+// Per-frame truth and device streams of one recording, in frame order.
+struct FrameStreams {
+  std::vector<double> time_s;                  // video time
+  std::vector<double> hand_pose;               // frames x dofs
+  std::vector<std::uint8_t> hand_mask_bits;    // frames x height x ceil(width / 8); not VR
+  std::vector<std::int32_t> hand_pixels;       // not VR
+  std::vector<double> camera_position_cm;      // frames x 3
+  std::vector<double> camera_yaw_pitch_rad;    // frames x 2
+  std::vector<double> object_position_cm;      // frames x objects x 3
+  std::vector<std::uint8_t> object_visible;    // frames x objects
+  std::vector<io::ObjectBox> boxes;            // not VR
+  std::vector<LeapWriteFrame> leap;            // VR
+  std::vector<std::string> object_rows;        // VR: the rows of objects.csv
+};
+
+// Everything one recording's simulation produced; the writers only format it.
+struct SimulatedRecording {
+  BuiltTimeline built;  // its trials carry their annotated class
+  HeadTrack head;
+  GazeStreams gaze;
+  std::int64_t num_frames = 0;
+  double clock0_s = 0;        // gaze/Leap clock at video time 0
+  double system_start_s = 0;  // not VR: Pupil's system-clock start of the recording
+  bool rendered = false;      // the video was rendered (frames went to the sink)
+  FrameStreams frames;
+  std::vector<AnnotationRow> annotations;
+  std::vector<std::string> annotation_extra_columns;
+  std::vector<std::int64_t> class_frames;  // [0] idle, then per annotated class
+};
+
+// Called with each rendered, noisy video frame (BGR), in order.
+using VideoSink = std::function<void(const cv::Mat& bgr)>;
+
+// The per-pixel sensor noise a rendered frame gets: a few fixed patterns, one drawn per frame.
+std::vector<cv::Mat> SensorNoiseBank(const GraspParams& p, Rng& frame_rng) {
+  const int width_px = p.frame_width_px, height_px = p.frame_height_px;
+  std::vector<cv::Mat> bank;
+  for (int k = 0; k < 6; ++k) {
+    cv::Mat noise(height_px, width_px, CV_16SC3);
+    for (int y = 0; y < height_px; ++y) {
+      auto* row = noise.ptr<std::int16_t>(y);
+      for (int x = 0; x < 3 * width_px; ++x) row[x] = static_cast<std::int16_t>(std::lround(frame_rng.Normal(0, p.sensor_noise)));
+    }
+    bank.push_back(noise);
+  }
+  return bank;
+}
+
+// A detector's box around an object's silhouette: jittered, kept inside the image.
+io::ObjectBox JitteredBox(const GraspParams& p, const Box2& silhouette, std::int64_t frame, const std::string& object,
+                          Rng& frame_rng) {
+  const int width_px = p.frame_width_px, height_px = p.frame_height_px;
+  io::ObjectBox box;
+  box.frame = frame;
+  const double jitter_px = p.box_jitter_px;
+  box.x_px = std::clamp(silhouette.x + frame_rng.Normal(0, jitter_px), 0.0, width_px - 2.0);
+  box.y_px = std::clamp(silhouette.y + frame_rng.Normal(0, jitter_px), 0.0, height_px - 2.0);
+  box.w_px = std::clamp(silhouette.w + frame_rng.Normal(0, jitter_px), 1.0, width_px - box.x_px);
+  box.h_px = std::clamp(silhouette.h + frame_rng.Normal(0, jitter_px), 1.0, height_px - box.y_px);
+  box.object = object;
+  return box;
+}
+
+// The hand as the Leap reports it at time `t_s`, or nullopt when it is not tracked: it sees the
+// hand within its cone below the headset; frames outside it or random dropouts carry no hand.
+std::optional<LeapWriteHand> TrackedLeapHand(const Context& ctx, const Camera& cam, const kinematics::HandModelData& data,
+                                             const std::vector<TrackingJump>& jumps, double t_s, Rng& frame_rng) {
+  const Eigen::Vector3d wrist_leap = ToLeap(cam, data.joint_world[0].translation());
+  const bool in_cone = wrist_leap.z() < -50 && std::abs(wrist_leap.x()) < -1.2 * wrist_leap.z() &&
+                       std::abs(wrist_leap.y()) < -1.2 * wrist_leap.z();
+  if (!in_cone || frame_rng.Bernoulli(ctx.p.vr_dropout_prob)) return std::nullopt;
+  Eigen::Matrix3d rot = data.joint_world[0].linear();
+  for (const TrackingJump& j : jumps)
+    if (t_s >= j.t0 && t_s < j.t1) rot = rot * Eigen::AngleAxisd(j.angle_deg * kRadPerDeg, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  LeapWriteHand hand;
+  const Eigen::Vector3d wrist = data.joint_world[0].translation();
+  const Eigen::Vector3d dir = rot.col(0);
+  const int middle = ctx.model.JointIndex("middle_mcp");
+  const double palm_offset = 0.5 * (data.joint_world[static_cast<std::size_t>(middle)].translation() - wrist).dot(data.joint_world[0].linear().col(0));
+  hand.palm_mm = ToLeap(cam, wrist + palm_offset * dir);
+  hand.direction = DirToLeap(cam, dir);
+  hand.palm_normal = DirToLeap(cam, -rot.col(2));
+  const char* names[5][3] = {{"thumb_cmc", "thumb_mcp", "thumb_ip"}, {"index_mcp", "index_pip", "index_dip"},
+                             {"middle_mcp", "middle_pip", "middle_dip"}, {"ring_mcp", "ring_pip", "ring_dip"},
+                             {"little_mcp", "little_pip", "little_dip"}};
+  const Eigen::Matrix3d jump = rot * data.joint_world[0].linear().transpose();  // applied about the wrist
+  auto jumped_to_leap = [&](const Eigen::Vector3d& w) { return ToLeap(cam, wrist + jump * (w - wrist)); };
+  auto joint = [&](const char* name) -> Eigen::Vector3d { return data.joint_world[static_cast<std::size_t>(ctx.model.JointIndex(name))].translation(); };
+  for (int fi = 0; fi < 5; ++fi) {
+    LeapWriteFinger finger;
+    finger.type = static_cast<io::FingerType>(fi);
+    finger.mcp_mm = jumped_to_leap(joint(names[fi][0]));
+    finger.pip_mm = jumped_to_leap(joint(names[fi][1]));
+    finger.dip_mm = jumped_to_leap(joint(names[fi][2]));
+    finger.tip_mm = jumped_to_leap(data.fingertip_world.row(fi).transpose());
+    finger.direction = (finger.tip_mm - finger.dip_mm).normalized();
+    hand.fingers.push_back(finger);
+  }
+  return hand;
+}
+
+// Packs a 0/1 mask into `bits` (numpy unpackbits order); returns the number of set pixels.
+std::int32_t PackMaskBits(const cv::Mat& mask, int width_px, int height_px, std::uint8_t* bits) {
+  const int row_bytes = (width_px + 7) / 8;
+  std::int32_t count = 0;
+  for (int y = 0; y < height_px; ++y) {
+    const std::uint8_t* row = mask.ptr<std::uint8_t>(y);
+    for (int x = 0; x < width_px; ++x)
+      if (row[x]) {
+        bits[y * row_bytes + x / 8] |= static_cast<std::uint8_t>(0x80 >> (x % 8));
+        ++count;
+      }
+  }
+  return count;
+}
+
+// Steps the recording frame by frame: hand pose, head camera, objects, and the device output of
+// each frame (not VR: the rendered frame, the hand mask, object boxes; VR: the Leap frame and
+// object positions). `video`, when set, receives each rendered frame.
+FrameStreams SimulateFrames(const Context& ctx, const RecordingPlan& plan, const SimulatedRecording& sim,
+                            const VideoSink& video, Rng& frame_rng, Progress* progress) {
   const GraspParams& p = ctx.p;
   const bool vr = p.experiment == "vr";
-  const bool tasks = p.experiment == "tasks";
-  Rng rng = Rng::Derive(ctx.options.seed, static_cast<std::uint64_t>(rec_index) * 7919 + 17);
-  const SubjectParams& subject = p.subjects[static_cast<std::size_t>(plan.subject)];
-  BuiltTimeline built = BuildTimeline(p, ctx.model, plan.subject, plan.grasps, plan.scene, rng);
-  Timeline& tl = built.timeline;
-  Rng head_rng = Rng::Derive(ctx.options.seed, static_cast<std::uint64_t>(rec_index) * 7919 + 18);
-  const HeadTrack head = BuildHead(p, tl, head_rng);
+  const Timeline& tl = sim.built.timeline;
   const double fps = p.video_fps;
-  const std::int64_t n_frames = static_cast<std::int64_t>(std::floor(tl.duration_s * fps));
-  Rng gaze_rng = Rng::Derive(ctx.options.seed, static_cast<std::uint64_t>(rec_index) * 7919 + 19);
-  const GazeStreams gaze = SampleGaze(p, tl, head, subject, vr, n_frames, gaze_rng);
-  Rng frame_rng = Rng::Derive(ctx.options.seed, static_cast<std::uint64_t>(rec_index) * 7919 + 20);
+  const std::int64_t num_frames = sim.num_frames;
+  const double clock0_s = sim.clock0_s;
+  const int width_px = p.frame_width_px, height_px = p.frame_height_px, mask_row_bytes = (width_px + 7) / 8;
+  const std::size_t num_objects = plan.scene.size();
+  const SubjectParams& subject = p.subjects[static_cast<std::size_t>(plan.subject)];
 
-  const fs::path dir = ctx.out / plan.name;
-  fs::create_directories(dir);
-  GraspRecordingSummary sum;
-  sum.name = plan.name;
-  sum.subject = subject.name;
-  for (int o : plan.scene) sum.objects.push_back(p.objects[static_cast<std::size_t>(o)].name);
-  sum.frames = n_frames;
-  sum.gaze_samples = static_cast<std::int64_t>(gaze.rows.size());
-  sum.trials = static_cast<int>(tl.trials.size());
-
-  // Pupil clock: an arbitrary epoch, as Pupil Capture's monotonic clock has.
-  const double clock0 = 1000.0 + std::floor(frame_rng.Uniform(0, 50000.0));
-  const int W = p.frame_width_px, H = p.frame_height_px, WB = (W + 7) / 8;
-  const std::size_t S = plan.scene.size();
-
-  // Per-frame state and device streams.
-  std::vector<double> frame_time(static_cast<std::size_t>(n_frames));
-  std::vector<double> poses;  // N x dofs
-  std::vector<std::uint8_t> masks;
-  std::vector<std::int32_t> hand_pixels;
-  std::vector<double> cam_pos, cam_yp, obj_pos;
-  std::vector<std::uint8_t> obj_visible;
-  std::vector<io::ObjectBox> boxes;
-  std::vector<LeapWriteFrame> leap;
-  std::vector<std::string> object_rows;
+  FrameStreams frames;
+  frames.time_s.resize(static_cast<std::size_t>(num_frames));
   kinematics::HandModelData data(ctx.model);
-  std::unique_ptr<MjpgWriter> video;
-  const bool render = !vr && ctx.options.video && p.render_video;
-  if (render) video = std::make_unique<MjpgWriter>(dir / "world.avi", fps, W, H, p.video_quality);
   std::vector<cv::Mat> noise_bank;
-  if (render) {
-    for (int k = 0; k < 6; ++k) {
-      cv::Mat n(H, W, CV_16SC3);
-      for (int y = 0; y < H; ++y) {
-        auto* row = n.ptr<std::int16_t>(y);
-        for (int x = 0; x < 3 * W; ++x) row[x] = static_cast<std::int16_t>(std::lround(frame_rng.Normal(0, p.sensor_noise)));
-      }
-      noise_bank.push_back(n);
-    }
-  }
-  if (!vr) masks.resize(static_cast<std::size_t>(n_frames) * static_cast<std::size_t>(H * WB));
+  if (video) noise_bank = SensorNoiseBank(p, frame_rng);
+  const std::size_t mask_bytes = static_cast<std::size_t>(height_px * mask_row_bytes);
+  if (!vr) frames.hand_mask_bits.resize(static_cast<std::size_t>(num_frames) * mask_bytes);
   cv::Mat bgr, mask, work;
-  for (std::int64_t k = 0; k < n_frames; ++k) {
+  for (std::int64_t k = 0; k < num_frames; ++k) {
     const double t = static_cast<double>(k) / fps;
-    frame_time[static_cast<std::size_t>(k)] = t;
-    const Camera cam = head.At(p, t);
+    frames.time_s[static_cast<std::size_t>(k)] = t;
+    const Camera cam = sim.head.At(p, t);
     const kinematics::Pose q = tl.hand.At(t, ctx.model, tl.objects);
     kinematics::ForwardKinematics(ctx.model, q, &data);
-    poses.insert(poses.end(), q.data(), q.data() + q.size());
-    cam_pos.insert(cam_pos.end(), {cam.position_cm.x(), cam.position_cm.y(), cam.position_cm.z()});
+    frames.hand_pose.insert(frames.hand_pose.end(), q.data(), q.data() + q.size());
+    frames.camera_position_cm.insert(frames.camera_position_cm.end(), {cam.position_cm.x(), cam.position_cm.y(), cam.position_cm.z()});
     const Eigen::Vector2d yp = YawPitch(cam.position_cm, cam.position_cm + cam.world_from_cam.col(2));
-    cam_yp.insert(cam_yp.end(), {yp.x(), yp.y()});
+    frames.camera_yaw_pitch_rad.insert(frames.camera_yaw_pitch_rad.end(), {yp.x(), yp.y()});
     RenderScene scene;
     scene.params = &p;
     scene.camera = &cam;
     scene.model = &ctx.model;
     scene.hand = &data;
     scene.skin_rgb = subject.skin_rgb;
-    for (std::size_t s = 0; s < S; ++s) {
-      const Eigen::Isometry3d pose = tl.objects[s].At(t);
-      const bool visible = tl.objects[s].Visible(t);
-      obj_pos.insert(obj_pos.end(), {pose.translation().x(), pose.translation().y(), pose.translation().z()});
-      obj_visible.push_back(visible ? 1 : 0);
-      const ObjectParams& o = p.objects[static_cast<std::size_t>(plan.scene[s])];
+    for (std::size_t slot = 0; slot < num_objects; ++slot) {
+      const Eigen::Isometry3d pose = tl.objects[slot].At(t);
+      const bool visible = tl.objects[slot].Visible(t);
+      frames.object_position_cm.insert(frames.object_position_cm.end(), {pose.translation().x(), pose.translation().y(), pose.translation().z()});
+      frames.object_visible.push_back(visible ? 1 : 0);
+      const ObjectParams& o = p.objects[static_cast<std::size_t>(plan.scene[slot])];
       if (visible) scene.objects.emplace_back(&o, pose);
       if (vr) {
         const Eigen::Vector3d c = ToLeap(cam, pose * AnchorPoint(o, "body"));
-        object_rows.push_back(fmt::format("{},{:.6f},{},{:.2f},{:.2f},{:.2f},{}", k, clock0 + t, o.name, c.x(), c.y(), c.z(), visible ? 1 : 0));
+        frames.object_rows.push_back(fmt::format("{},{:.6f},{},{:.2f},{:.2f},{:.2f},{}", k, clock0_s + t, o.name, c.x(), c.y(), c.z(), visible ? 1 : 0));
       } else if (visible && !frame_rng.Bernoulli(p.box_dropout_prob)) {
-        if (auto b = ObjectBoxPx(cam, o, pose)) {
-          io::ObjectBox box;
-          box.frame = k;
-          const double j = p.box_jitter_px;
-          box.x_px = std::clamp(b->x + frame_rng.Normal(0, j), 0.0, W - 2.0);
-          box.y_px = std::clamp(b->y + frame_rng.Normal(0, j), 0.0, H - 2.0);
-          box.w_px = std::clamp(b->w + frame_rng.Normal(0, j), 1.0, W - box.x_px);
-          box.h_px = std::clamp(b->h + frame_rng.Normal(0, j), 1.0, H - box.y_px);
-          box.object = o.name;
-          boxes.push_back(box);
-        }
+        if (auto silhouette = ObjectBoxPx(cam, o, pose)) frames.boxes.push_back(JitteredBox(p, *silhouette, k, o.name, frame_rng));
       }
     }
     if (vr) {
-      LeapWriteFrame lf;
-      lf.id = k + 1;
-      lf.time_s = clock0 + t;
-      // Tracking: the Leap sees the hand within its cone below the headset; frames outside it
-      // or random dropouts carry no hand.
-      const Eigen::Vector3d wrist_leap = ToLeap(cam, data.joint_world[0].translation());
-      const bool in_cone = wrist_leap.z() < -50 && std::abs(wrist_leap.x()) < -1.2 * wrist_leap.z() &&
-                           std::abs(wrist_leap.y()) < -1.2 * wrist_leap.z();
-      if (in_cone && !frame_rng.Bernoulli(p.vr_dropout_prob)) {
-        Eigen::Matrix3d rot = data.joint_world[0].linear();
-        for (const TrackingJump& j : built.jumps)
-          if (t >= j.t0 && t < j.t1) rot = rot * Eigen::AngleAxisd(j.angle_deg * kRadPerDeg, Eigen::Vector3d::UnitX()).toRotationMatrix();
-        LeapWriteHand h;
-        const Eigen::Vector3d wrist = data.joint_world[0].translation();
-        const Eigen::Vector3d dir = rot.col(0);
-        const int middle = ctx.model.JointIndex("middle_mcp");
-        const double a = 0.5 * (data.joint_world[static_cast<std::size_t>(middle)].translation() - wrist).dot(data.joint_world[0].linear().col(0));
-        h.palm_mm = ToLeap(cam, wrist + a * dir);
-        h.direction = DirToLeap(cam, dir);
-        h.palm_normal = DirToLeap(cam, -rot.col(2));
-        const char* names[5][3] = {{"thumb_cmc", "thumb_mcp", "thumb_ip"}, {"index_mcp", "index_pip", "index_dip"},
-                                   {"middle_mcp", "middle_pip", "middle_dip"}, {"ring_mcp", "ring_pip", "ring_dip"},
-                                   {"little_mcp", "little_pip", "little_dip"}};
-        const Eigen::Matrix3d jump = rot * data.joint_world[0].linear().transpose();  // applied about the wrist
-        auto P = [&](const Eigen::Vector3d& w) { return ToLeap(cam, wrist + jump * (w - wrist)); };
-        for (int fi = 0; fi < 5; ++fi) {
-          LeapWriteFinger lf_finger;
-          lf_finger.type = static_cast<io::FingerType>(fi);
-          lf_finger.mcp_mm = P(data.joint_world[static_cast<std::size_t>(ctx.model.JointIndex(names[fi][0]))].translation());
-          lf_finger.pip_mm = P(data.joint_world[static_cast<std::size_t>(ctx.model.JointIndex(names[fi][1]))].translation());
-          lf_finger.dip_mm = P(data.joint_world[static_cast<std::size_t>(ctx.model.JointIndex(names[fi][2]))].translation());
-          lf_finger.tip_mm = P(data.fingertip_world.row(fi).transpose());
-          lf_finger.direction = (lf_finger.tip_mm - lf_finger.dip_mm).normalized();
-          h.fingers.push_back(lf_finger);
-        }
-        lf.hand = h;
-      }
-      leap.push_back(lf);
+      LeapWriteFrame leap_frame;
+      leap_frame.id = k + 1;
+      leap_frame.time_s = clock0_s + t;
+      leap_frame.hand = TrackedLeapHand(ctx, cam, data, sim.built.jumps, t, frame_rng);
+      frames.leap.push_back(leap_frame);
     } else {
       Render(scene, &bgr, &mask);
-      if (render) {
+      if (video) {
         bgr.convertTo(work, CV_16SC3);
         work += noise_bank[static_cast<std::size_t>(frame_rng.UniformInt(0, static_cast<int>(noise_bank.size()) - 1))];
         work.convertTo(bgr, CV_8UC3);
-        video->WriteBgr(bgr.data);
+        video(bgr);
       }
-      std::uint8_t* m = masks.data() + static_cast<std::size_t>(k) * static_cast<std::size_t>(H * WB);
-      std::int32_t count = 0;
-      for (int y = 0; y < H; ++y) {
-        const std::uint8_t* row = mask.ptr<std::uint8_t>(y);
-        for (int x = 0; x < W; ++x)
-          if (row[x]) {
-            m[y * WB + x / 8] |= static_cast<std::uint8_t>(0x80 >> (x % 8));  // numpy unpackbits order
-            ++count;
-          }
-      }
-      hand_pixels.push_back(count);
+      std::uint8_t* bits = frames.hand_mask_bits.data() + static_cast<std::size_t>(k) * mask_bytes;
+      frames.hand_pixels.push_back(PackMaskBits(mask, width_px, height_px, bits));
     }
     if (progress && (k % 64) == 0) {
       progress->Advance(64);
       ThrowIfInterrupted();
     }
   }
-  if (video) video->Close();
+  return frames;
+}
 
-  // Annotations: frame indices as a labeller marks them (the first frame at or after each event).
-  auto frame_of = [&](double t) { return std::clamp<std::int64_t>(static_cast<std::int64_t>(std::ceil(t * fps - 1e-9)), 0, n_frames - 1); };
-  std::vector<AnnotationRow> rows;
-  sum.class_frames.assign(ctx.annotated.size() + 1, 0);
-  std::vector<std::int64_t> labelled(static_cast<std::size_t>(n_frames), 0);
-  std::vector<std::string> extra_cols = {"index", "object"};
-  if (tasks) extra_cols.push_back("task");
-  if (vr) extra_cols.push_back("reject");
-  for (Trial& tr : tl.trials) {
+// The labeller's annotations: one row per trial and the annotated class of every frame. Sets each
+// trial's annotated class and collects the gaze leads of the trials that count.
+void Annotate(const Context& ctx, const RecordingPlan& plan, SimulatedRecording* sim, std::vector<double>* leads) {
+  const GraspParams& p = ctx.p;
+  const bool vr = p.experiment == "vr";
+  const bool tasks = p.experiment == "tasks";
+  const double fps = p.video_fps;
+  sim->class_frames.assign(ctx.annotated.size() + 1, 0);
+  std::vector<std::int64_t> labelled(static_cast<std::size_t>(sim->num_frames), 0);
+  sim->annotation_extra_columns = {"index", "object"};
+  if (tasks) sim->annotation_extra_columns.push_back("task");
+  if (vr) sim->annotation_extra_columns.push_back("reject");
+  for (Trial& tr : sim->built.timeline.trials) {
     const ClassParams& c = p.classes[static_cast<std::size_t>(tr.class_index)];
     tr.annotated_class = static_cast<int>(std::find(ctx.annotated.begin(), ctx.annotated.end(), c.name) - ctx.annotated.begin()) + 1;
     AnnotationRow row;
     row.trial = plan.name;
     row.grasp = c.name;
-    row.begin_frame = frame_of(tr.begin_s);
-    row.touch_frame = frame_of(tr.touch_s);
-    row.end_frame = frame_of(tr.end_s);
+    row.begin_frame = FrameAtOrAfter(tr.begin_s, fps, sim->num_frames);
+    row.touch_frame = FrameAtOrAfter(tr.touch_s, fps, sim->num_frames);
+    row.end_frame = FrameAtOrAfter(tr.end_s, fps, sim->num_frames);
     row.extra = {std::to_string(tr.index + 1), p.objects[static_cast<std::size_t>(plan.scene[static_cast<std::size_t>(tr.object)])].name};
     if (tasks) row.extra.push_back(tr.task);
     if (vr) row.extra.push_back(tr.reject);
     for (std::int64_t k = row.begin_frame; k <= row.end_frame; ++k) labelled[static_cast<std::size_t>(k)] = tr.annotated_class;
-    rows.push_back(row);
+    sim->annotations.push_back(row);
     if (tr.gaze_on_grasp && std::isfinite(tr.lead_s) && tr.reject.empty()) leads->push_back(tr.lead_s);
   }
-  for (std::int64_t v : labelled) ++sum.class_frames[static_cast<std::size_t>(v)];
-  WriteGraspAnnotationsCsv(dir / "annotations.csv", rows, extra_cols);
-  sum.files.push_back(dir / "annotations.csv");
+  for (std::int64_t v : labelled) ++sim->class_frames[static_cast<std::size_t>(v)];
+}
 
-  std::vector<double> world_ts(frame_time.size());
-  for (std::size_t k = 0; k < world_ts.size(); ++k) world_ts[k] = clock0 + frame_time[k];
-  const std::vector<std::string> class_list = ctx.annotated;
+// Simulates one recording: timeline, head, gaze, the frames and the annotations. Each stream
+// draws from its own generator derived from the seed and the recording's index.
+SimulatedRecording SimulateRecording(const Context& ctx, const RecordingPlan& plan, int rec_index, const VideoSink& video,
+                                     Progress* progress, std::vector<double>* leads) {
+  const GraspParams& p = ctx.p;
+  const bool vr = p.experiment == "vr";
+  auto stream_rng = [&](std::uint64_t stream) {
+    return Rng::Derive(ctx.options.seed, static_cast<std::uint64_t>(rec_index) * 7919 + stream);
+  };
+  Rng timeline_rng = stream_rng(17);
+  const SubjectParams& subject = p.subjects[static_cast<std::size_t>(plan.subject)];
+  SimulatedRecording sim;
+  sim.built = BuildTimeline(p, ctx.model, plan.subject, plan.grasps, plan.scene, timeline_rng);
+  Rng head_rng = stream_rng(18);
+  sim.head = BuildHead(p, sim.built.timeline, head_rng);
+  sim.num_frames = static_cast<std::int64_t>(std::floor(sim.built.timeline.duration_s * p.video_fps));
+  Rng gaze_rng = stream_rng(19);
+  sim.gaze = SampleGaze(p, sim.built.timeline, sim.head, subject, vr, sim.num_frames, gaze_rng);
+  Rng frame_rng = stream_rng(20);
+  // Pupil clock: an arbitrary epoch, as Pupil Capture's monotonic clock has.
+  sim.clock0_s = 1000.0 + std::floor(frame_rng.Uniform(0, 50000.0));
+  sim.rendered = static_cast<bool>(video);
+  sim.frames = SimulateFrames(ctx, plan, sim, video, frame_rng, progress);
+  Annotate(ctx, plan, &sim, leads);
+  if (!vr) sim.system_start_s = 1.5e9 + std::floor(frame_rng.Uniform(0, 1e8));
+  return sim;
+}
+
+// The top of recording.toml, common to both recording formats.
+std::string DescriptorHeader(const Context& ctx, const RecordingPlan& plan, const GraspRecordingSummary& sum) {
+  const GraspParams& p = ctx.p;
+  const bool vr = p.experiment == "vr";
+  const std::string& subject = p.subjects[static_cast<std::size_t>(plan.subject)].name;
   std::string toml = fmt::format(
       "# Recording descriptor (docs/grasp-recordings.md). Paths are relative to this file.\n"
       "format = {}\nversion = 1\nexperiment = {}\ntrial = {}\nsubject = {}\n"
       "object = \"\"            # the annotations' object column names each grasp's target\n"
       "classes = {}   # annotated grasp classes, id = index + 1 (0 = idle)\n",
       TomlStr(vr ? kVrGraspRecordingFormat : kGraspRecordingFormat), TomlStr(p.experiment), TomlStr(plan.name),
-      TomlStr(subject.name), TomlList(class_list));
+      TomlStr(subject), TomlList(ctx.annotated));
   std::string notes = fmt::format("simulated by handpose-synth grasp; objects: {}; right hand", fmt::join(sum.objects, ", "));
   toml += fmt::format("notes = {}\n", TomlStr(notes));
-  if (vr) {
-    WriteLeapPlayback(dir / "leap.json", plan.name, leap);
-    std::string gcsv = "time_s,x_mm,y_mm,z_mm,confidence,x_norm,y_norm,valid\n";
-    for (std::size_t i = 0; i < gaze.rows.size(); ++i) {
-      const auto& r = gaze.rows[i];
-      gcsv += fmt::format("{:.6f},{:.2f},{:.2f},{:.2f},{},{:.6f},{:.6f},{}\n", clock0 + r.time_s, gaze.point_mm[i].x(),
-                          gaze.point_mm[i].y(), gaze.point_mm[i].z(), r.confidence, r.position_norm.x(), r.position_norm.y(),
-                          r.confidence >= 0.6 ? 1 : 0);
-    }
-    WriteFileAtomic(dir / "gaze.csv", gcsv);
-    std::string ocsv = "frame,time_s,object,x_mm,y_mm,z_mm,visible\n";
-    for (const auto& r : object_rows) ocsv += r + "\n";
-    WriteFileAtomic(dir / "objects.csv", ocsv);
-    sum.files.insert(sum.files.end(), {dir / "leap.json", dir / "gaze.csv", dir / "objects.csv"});
-    toml += fmt::format(
-        "frame_rate_hz = {}\n"
-        "tracking_frame = \"head-mounted Leap: origin at the headset, x right, y up, z toward the user, mm\"\n"
-        "\n[leap]                 # leapjs-playback JSON, io::ReadLeapRecording\nfile = \"leap.json\"\n"
-        "\n[gaze3d]               # time_s (Leap clock), x_mm, y_mm, z_mm (tracking frame), confidence\n"
-        "file = \"gaze.csv\"\nrate_hz = {}\n"
-        "\n[objects]              # per Leap frame: object centre in the tracking frame\nfile = \"objects.csv\"\n"
-        "\n[annotations]          # Leap frame indices (0-based)\nfile = \"annotations.csv\"\n",
-        fps, p.gaze_rate_hz);
-  } else {
-    WritePupilGazeCsv(dir / "exports" / "000" / "gaze_positions.csv", [&] {
-      std::vector<PupilGazeRow> r = gaze.rows;
-      for (auto& row : r) row.time_s += clock0;
-      return r;
-    }());
-    io::PupilRecordingInfo info;
-    info.start_time_synced_s = clock0;
-    info.start_time_system_s = 1.5e9 + std::floor(frame_rng.Uniform(0, 1e8));
-    info.duration_s = tl.duration_s;
-    info.software_version = "1.16.95";
-    info.recording_uuid = fmt::format("synth-{}-{}", p.experiment, plan.name);
-    WritePupilInfo(dir / "info.player.json", info);
-    WriteNpyF8(dir / "world_timestamps.npy", world_ts);
-    WriteObjectBoxesCsv(dir / "boxes.csv", boxes);
-    sum.files.insert(sum.files.end(), {dir / "exports" / "000" / "gaze_positions.csv", dir / "info.player.json",
-                                       dir / "world_timestamps.npy", dir / "boxes.csv"});
-    if (render) sum.files.push_back(dir / "world.avi");
-    toml += fmt::format(
-        "camera_hfov_deg = {}\nframe_width_px = {}\nframe_height_px = {}\n"
-        "\n[video]\nfile = {}\ntimestamps = \"world_timestamps.npy\"   # frame times in the gaze clock (s)\n"
-        "fps = {}\ncodec = \"MJPG\"\nwidth_px = {}\nheight_px = {}\n"
-        "\n[gaze]                 # Pupil Player export (io::ReadPupilGazeCsv)\nfile = \"exports/000/gaze_positions.csv\"\n"
-        "format = \"pupil\"\nrate_hz = {}\n"
-        "\n[annotations]          # video frame indices (0-based)\nfile = \"annotations.csv\"\n"
-        "\n[boxes]                # per-frame object boxes (px, upper-left corner)\nfile = \"boxes.csv\"\n",
-        p.camera_hfov_deg, W, H, render ? "\"world.avi\"" : "\"\"   # not rendered (--no-video)", fps, W, H, p.gaze_rate_hz);
-  }
-  WriteFileAtomic(dir / "recording.toml", toml);
-  sum.files.push_back(dir / "recording.toml");
+  return toml;
+}
 
-  // Truth, apart from the recording.
+// VR devices: Leap playback JSON, 3-D gaze and object positions. Returns the descriptor's part.
+std::string WriteVrDeviceFiles(const Context& ctx, const RecordingPlan& plan, const SimulatedRecording& sim,
+                               const fs::path& dir, GraspRecordingSummary* sum) {
+  const GraspParams& p = ctx.p;
+  WriteLeapPlayback(dir / "leap.json", plan.name, sim.frames.leap);
+  std::string gaze_csv = "time_s,x_mm,y_mm,z_mm,confidence,x_norm,y_norm,valid\n";
+  for (std::size_t i = 0; i < sim.gaze.rows.size(); ++i) {
+    const auto& r = sim.gaze.rows[i];
+    const Eigen::Vector3d& point_mm = sim.gaze.point_mm[i];
+    gaze_csv += fmt::format("{:.6f},{:.2f},{:.2f},{:.2f},{},{:.6f},{:.6f},{}\n", sim.clock0_s + r.time_s, point_mm.x(),
+                            point_mm.y(), point_mm.z(), r.confidence, r.position_norm.x(), r.position_norm.y(),
+                            r.confidence >= 0.6 ? 1 : 0);
+  }
+  WriteFileAtomic(dir / "gaze.csv", gaze_csv);
+  std::string objects_csv = "frame,time_s,object,x_mm,y_mm,z_mm,visible\n";
+  for (const auto& r : sim.frames.object_rows) objects_csv += r + "\n";
+  WriteFileAtomic(dir / "objects.csv", objects_csv);
+  sum->files.insert(sum->files.end(), {dir / "leap.json", dir / "gaze.csv", dir / "objects.csv"});
+  return fmt::format(
+      "frame_rate_hz = {}\n"
+      "tracking_frame = \"head-mounted Leap: origin at the headset, x right, y up, z toward the user, mm\"\n"
+      "\n[leap]                 # leapjs-playback JSON, io::ReadLeapRecording\nfile = \"leap.json\"\n"
+      "\n[gaze3d]               # time_s (Leap clock), x_mm, y_mm, z_mm (tracking frame), confidence\n"
+      "file = \"gaze.csv\"\nrate_hz = {}\n"
+      "\n[objects]              # per Leap frame: object centre in the tracking frame\nfile = \"objects.csv\"\n"
+      "\n[annotations]          # Leap frame indices (0-based)\nfile = \"annotations.csv\"\n",
+      p.video_fps, p.gaze_rate_hz);
+}
+
+// Pupil Labs devices (the video is written while simulating): gaze export, recording info, frame
+// timestamps and object boxes. Returns the descriptor's part.
+std::string WritePupilDeviceFiles(const Context& ctx, const RecordingPlan& plan, const SimulatedRecording& sim,
+                                  const fs::path& dir, GraspRecordingSummary* sum) {
+  const GraspParams& p = ctx.p;
+  WritePupilGazeCsv(dir / "exports" / "000" / "gaze_positions.csv", [&] {
+    std::vector<PupilGazeRow> rows = sim.gaze.rows;
+    for (auto& row : rows) row.time_s += sim.clock0_s;
+    return rows;
+  }());
+  io::PupilRecordingInfo info;
+  info.start_time_synced_s = sim.clock0_s;
+  info.start_time_system_s = sim.system_start_s;
+  info.duration_s = sim.built.timeline.duration_s;
+  info.software_version = "1.16.95";
+  info.recording_uuid = fmt::format("synth-{}-{}", p.experiment, plan.name);
+  WritePupilInfo(dir / "info.player.json", info);
+  std::vector<double> world_ts(sim.frames.time_s.size());
+  for (std::size_t k = 0; k < world_ts.size(); ++k) world_ts[k] = sim.clock0_s + sim.frames.time_s[k];
+  WriteNpyF8(dir / "world_timestamps.npy", world_ts);
+  WriteObjectBoxesCsv(dir / "boxes.csv", sim.frames.boxes);
+  sum->files.insert(sum->files.end(), {dir / "exports" / "000" / "gaze_positions.csv", dir / "info.player.json",
+                                       dir / "world_timestamps.npy", dir / "boxes.csv"});
+  if (sim.rendered) sum->files.push_back(dir / "world.avi");
+  const int width_px = p.frame_width_px, height_px = p.frame_height_px;
+  return fmt::format(
+      "camera_hfov_deg = {}\nframe_width_px = {}\nframe_height_px = {}\n"
+      "\n[video]\nfile = {}\ntimestamps = \"world_timestamps.npy\"   # frame times in the gaze clock (s)\n"
+      "fps = {}\ncodec = \"MJPG\"\nwidth_px = {}\nheight_px = {}\n"
+      "\n[gaze]                 # Pupil Player export (io::ReadPupilGazeCsv)\nfile = \"exports/000/gaze_positions.csv\"\n"
+      "format = \"pupil\"\nrate_hz = {}\n"
+      "\n[annotations]          # video frame indices (0-based)\nfile = \"annotations.csv\"\n"
+      "\n[boxes]                # per-frame object boxes (px, upper-left corner)\nfile = \"boxes.csv\"\n",
+      p.camera_hfov_deg, width_px, height_px, sim.rendered ? "\"world.avi\"" : "\"\"   # not rendered (--no-video)",
+      p.video_fps, width_px, height_px, p.gaze_rate_hz);
+}
+
+// Annotations, the device files and recording.toml: what a recorded session would hold.
+void WriteDeviceFiles(const Context& ctx, const RecordingPlan& plan, const SimulatedRecording& sim, const fs::path& dir,
+                      GraspRecordingSummary* sum) {
+  WriteGraspAnnotationsCsv(dir / "annotations.csv", sim.annotations, sim.annotation_extra_columns);
+  sum->files.push_back(dir / "annotations.csv");
+  std::string toml = DescriptorHeader(ctx, plan, *sum);
+  toml += ctx.p.experiment == "vr" ? WriteVrDeviceFiles(ctx, plan, sim, dir, sum) : WritePupilDeviceFiles(ctx, plan, sim, dir, sum);
+  WriteFileAtomic(dir / "recording.toml", toml);
+  sum->files.push_back(dir / "recording.toml");
+}
+
+void WriteTruthFrames(const Context& ctx, const RecordingPlan& plan, const SimulatedRecording& sim, io::H5Writer& w) {
+  const GraspParams& p = ctx.p;
+  const FrameStreams& frames = sim.frames;
+  const auto n = static_cast<hsize_t>(sim.num_frames);
+  const auto dofs = static_cast<hsize_t>(ctx.model.num_dofs());
+  const auto num_objects = static_cast<hsize_t>(plan.scene.size());
+  w.WriteVector("frames/time_s", frames.time_s, "s");
+  w.WriteArray<double>("frames/hand_pose", frames.hand_pose.data(), {n, dofs}, "rad|cm");
+  w.WriteStrings("frames/dof_names", ctx.model.dof_names());
+  w.WriteArray<double>("frames/camera_position", frames.camera_position_cm.data(), {n, 3}, "cm");
+  w.WriteArray<double>("frames/camera_yaw_pitch", frames.camera_yaw_pitch_rad.data(), {n, 2}, "rad");
+  w.WriteArray<double>("frames/object_position", frames.object_position_cm.data(), {n, num_objects, 3}, "cm");
+  w.WriteArray<std::uint8_t>("frames/object_visible", frames.object_visible.data(), {n, num_objects});
+  if (p.experiment != "vr") {
+    const int width_px = p.frame_width_px, height_px = p.frame_height_px, mask_row_bytes = (width_px + 7) / 8;
+    w.WriteArray<std::uint8_t>("frames/hand_mask_bits", frames.hand_mask_bits.data(),
+                               {n, static_cast<hsize_t>(height_px), static_cast<hsize_t>(mask_row_bytes)});
+    w.SetAttr("frames/hand_mask_bits", "layout", "numpy.unpackbits(m, axis=-1)[..., :width] gives the 0/1 mask");
+    w.SetAttr("frames/hand_mask_bits", "width", static_cast<std::int64_t>(width_px));
+    w.WriteVector("frames/hand_pixels", frames.hand_pixels);
+  }
+}
+
+void WriteTruthTrials(const Context& ctx, const RecordingPlan& plan, const SimulatedRecording& sim, io::H5Writer& w) {
+  const GraspParams& p = ctx.p;
+  const std::vector<Trial>& trials = sim.built.timeline.trials;
+  const auto num_trials = trials.size();
+  std::vector<double> begin(num_trials), touch(num_trials), release(num_trials), end(num_trials), onset(num_trials), lead(num_trials);
+  std::vector<std::int32_t> performed(num_trials), annotated(num_trials), object(num_trials), on_grasp(num_trials),
+      touch_frame(num_trials);
+  std::vector<std::string> region(num_trials), reject(num_trials), performed_name(num_trials);
+  std::vector<double> gaze_point(3 * num_trials);
+  for (std::size_t i = 0; i < num_trials; ++i) {
+    const Trial& tr = trials[i];
+    begin[i] = tr.begin_s;
+    touch[i] = tr.touch_s;
+    release[i] = tr.release_s;
+    end[i] = tr.end_s;
+    onset[i] = tr.fixation_onset_s;
+    lead[i] = tr.lead_s;
+    performed[i] = plan.grasps[i].class_index;
+    performed_name[i] = p.classes[static_cast<std::size_t>(plan.grasps[i].class_index)].name;
+    annotated[i] = tr.annotated_class;
+    object[i] = tr.object;
+    on_grasp[i] = tr.gaze_on_grasp ? 1 : 0;
+    touch_frame[i] = static_cast<std::int32_t>(FrameAtOrAfter(tr.touch_s, p.video_fps, sim.num_frames));
+    region[i] = tr.gaze_region;
+    reject[i] = tr.reject;
+    for (int c = 0; c < 3; ++c) gaze_point[3 * i + static_cast<std::size_t>(c)] = tr.gaze_point_cm[c];
+  }
+  w.WriteVector("trials/begin_s", begin, "s");
+  w.WriteVector("trials/touch_s", touch, "s");
+  w.WriteVector("trials/release_s", release, "s");
+  w.WriteVector("trials/end_s", end, "s");
+  w.WriteVector("trials/fixation_onset_s", onset, "s");
+  w.WriteVector("trials/gaze_lead_s", lead, "s");
+  w.WriteVector("trials/touch_frame", touch_frame);
+  w.WriteVector("trials/performed_class", performed);
+  w.WriteStrings("trials/performed_name", performed_name);
+  w.WriteVector("trials/annotated_class", annotated);
+  w.WriteVector("trials/object_slot", object);
+  w.WriteVector("trials/gaze_on_grasp", on_grasp);
+  w.WriteStrings("trials/gaze_region", region);
+  w.WriteStrings("trials/reject", reject);
+  w.WriteArray<double>("trials/gaze_point_object_cm", gaze_point.data(), {num_trials, 3}, "cm");
+}
+
+void WriteTruthGaze(const SimulatedRecording& sim, io::H5Writer& w) {
+  const GazeStreams& gaze = sim.gaze;
+  const auto num_samples = static_cast<hsize_t>(gaze.rows.size());
+  std::vector<double> true_px(2 * num_samples), true_point_cm(3 * num_samples);
+  for (std::size_t i = 0; i < gaze.time_s.size(); ++i) {
+    true_px[2 * i] = gaze.true_px[i].x();
+    true_px[2 * i + 1] = gaze.true_px[i].y();
+    for (int c = 0; c < 3; ++c) true_point_cm[3 * i + static_cast<std::size_t>(c)] = gaze.true_point_cm[i][c];
+  }
+  w.WriteVector("gaze/time_s", gaze.time_s, "s");
+  w.WriteArray<double>("gaze/true_px", true_px.data(), {num_samples, 2}, "px");
+  w.WriteArray<double>("gaze/true_point_world_cm", true_point_cm.data(), {num_samples, 3}, "cm");
+  w.WriteVector("gaze/state", gaze.state);
+  w.SetAttr("gaze/state", "values", "0 fixation, 1 saccade, 2 blink, 3 target behind the camera");
+  w.WriteVector("gaze/trial", gaze.trial);
+}
+
+// The simulator's ground truth, apart from the recording: never an input of the methods under test.
+fs::path WriteTruth(const Context& ctx, const RecordingPlan& plan, const SimulatedRecording& sim) {
+  const GraspParams& p = ctx.p;
   const fs::path truth = ctx.out / "truth" / (plan.name + ".h5");
   fs::create_directories(truth.parent_path());
-  {
-    io::H5Writer w(truth, kGraspTruthFormat, kGraspTruthFormatVersion);
-    w.WriteProvenance(ctx.provenance);
-    w.SetAttr("/", "experiment", p.experiment);
-    w.SetAttr("/", "recording", plan.name);
-    w.SetAttr("/", "video_fps", fps);
-    w.SetAttr("/", "gaze_clock_offset_s", clock0);  // gaze/Leap clock = video time + this
-    w.SetAttr("/", "focal_px", head.At(p, 0).f_px);
-    const auto n = static_cast<hsize_t>(n_frames);
-    const auto dofs = static_cast<hsize_t>(ctx.model.num_dofs());
-    w.WriteVector("frames/time_s", frame_time, "s");
-    w.WriteArray<double>("frames/hand_pose", poses.data(), {n, dofs}, "rad|cm");
-    w.WriteStrings("frames/dof_names", ctx.model.dof_names());
-    w.WriteArray<double>("frames/camera_position", cam_pos.data(), {n, 3}, "cm");
-    w.WriteArray<double>("frames/camera_yaw_pitch", cam_yp.data(), {n, 2}, "rad");
-    w.WriteArray<double>("frames/object_position", obj_pos.data(), {n, static_cast<hsize_t>(S), 3}, "cm");
-    w.WriteArray<std::uint8_t>("frames/object_visible", obj_visible.data(), {n, static_cast<hsize_t>(S)});
-    if (!vr) {
-      w.WriteArray<std::uint8_t>("frames/hand_mask_bits", masks.data(), {n, static_cast<hsize_t>(H), static_cast<hsize_t>(WB)});
-      w.SetAttr("frames/hand_mask_bits", "layout", "numpy.unpackbits(m, axis=-1)[..., :width] gives the 0/1 mask");
-      w.SetAttr("frames/hand_mask_bits", "width", static_cast<std::int64_t>(W));
-      w.WriteVector("frames/hand_pixels", hand_pixels);
-    }
-    const auto nt = tl.trials.size();
-    std::vector<double> begin(nt), touch(nt), release(nt), end(nt), onset(nt), lead(nt);
-    std::vector<std::int32_t> performed(nt), annotated(nt), object(nt), on_grasp(nt), touch_frame(nt);
-    std::vector<std::string> region(nt), reject(nt), performed_name(nt);
-    std::vector<double> gaze_point(3 * nt);
-    for (std::size_t i = 0; i < nt; ++i) {
-      const Trial& tr = tl.trials[i];
-      begin[i] = tr.begin_s;
-      touch[i] = tr.touch_s;
-      release[i] = tr.release_s;
-      end[i] = tr.end_s;
-      onset[i] = tr.fixation_onset_s;
-      lead[i] = tr.lead_s;
-      performed[i] = plan.grasps[i].class_index;
-      performed_name[i] = p.classes[static_cast<std::size_t>(plan.grasps[i].class_index)].name;
-      annotated[i] = tr.annotated_class;
-      object[i] = tr.object;
-      on_grasp[i] = tr.gaze_on_grasp ? 1 : 0;
-      touch_frame[i] = static_cast<std::int32_t>(frame_of(tr.touch_s));
-      region[i] = tr.gaze_region;
-      reject[i] = tr.reject;
-      for (int c = 0; c < 3; ++c) gaze_point[3 * i + static_cast<std::size_t>(c)] = tr.gaze_point_cm[c];
-    }
-    w.WriteVector("trials/begin_s", begin, "s");
-    w.WriteVector("trials/touch_s", touch, "s");
-    w.WriteVector("trials/release_s", release, "s");
-    w.WriteVector("trials/end_s", end, "s");
-    w.WriteVector("trials/fixation_onset_s", onset, "s");
-    w.WriteVector("trials/gaze_lead_s", lead, "s");
-    w.WriteVector("trials/touch_frame", touch_frame);
-    w.WriteVector("trials/performed_class", performed);
-    w.WriteStrings("trials/performed_name", performed_name);
-    w.WriteVector("trials/annotated_class", annotated);
-    w.WriteVector("trials/object_slot", object);
-    w.WriteVector("trials/gaze_on_grasp", on_grasp);
-    w.WriteStrings("trials/gaze_region", region);
-    w.WriteStrings("trials/reject", reject);
-    w.WriteArray<double>("trials/gaze_point_object_cm", gaze_point.data(), {nt, 3}, "cm");
-    // The simulator's own class families (tasks: the groups co-clustering should find).
-    std::vector<std::string> class_names, class_groups;
-    for (const auto& c : p.classes) class_names.push_back(c.name), class_groups.push_back(c.Family());
-    w.WriteStrings("classes/name", class_names);
-    w.WriteStrings("classes/group", class_groups);
-    const auto ng = static_cast<hsize_t>(gaze.rows.size());
-    std::vector<double> gt(gaze.time_s.size()), tpx(2 * ng), tpt(3 * ng);
-    for (std::size_t i = 0; i < gaze.time_s.size(); ++i) {
-      gt[i] = gaze.time_s[i];
-      tpx[2 * i] = gaze.true_px[i].x();
-      tpx[2 * i + 1] = gaze.true_px[i].y();
-      for (int c = 0; c < 3; ++c) tpt[3 * i + static_cast<std::size_t>(c)] = gaze.true_point_cm[i][c];
-    }
-    w.WriteVector("gaze/time_s", gt, "s");
-    w.WriteArray<double>("gaze/true_px", tpx.data(), {ng, 2}, "px");
-    w.WriteArray<double>("gaze/true_point_world_cm", tpt.data(), {ng, 3}, "cm");
-    w.WriteVector("gaze/state", gaze.state);
-    w.SetAttr("gaze/state", "values", "0 fixation, 1 saccade, 2 blink, 3 target behind the camera");
-    w.WriteVector("gaze/trial", gaze.trial);
-    std::vector<double> b0, b1;
-    for (const Blink& b : tl.blinks) b0.push_back(b.t0), b1.push_back(b.t1);
-    w.WriteVector("blinks/start_s", b0, "s");
-    w.WriteVector("blinks/end_s", b1, "s");
-    std::vector<double> j0, j1, ja;
-    for (const TrackingJump& j : built.jumps) j0.push_back(j.t0), j1.push_back(j.t1), ja.push_back(j.angle_deg);
-    w.WriteVector("tracking_jumps/start_s", j0, "s");
-    w.WriteVector("tracking_jumps/end_s", j1, "s");
-    w.WriteVector("tracking_jumps/angle_deg", ja, "deg");
-    w.Commit();
+  io::H5Writer w(truth, kGraspTruthFormat, kGraspTruthFormatVersion);
+  w.WriteProvenance(ctx.provenance);
+  w.SetAttr("/", "experiment", p.experiment);
+  w.SetAttr("/", "recording", plan.name);
+  w.SetAttr("/", "video_fps", p.video_fps);
+  w.SetAttr("/", "gaze_clock_offset_s", sim.clock0_s);  // gaze/Leap clock = video time + this
+  w.SetAttr("/", "focal_px", sim.head.At(p, 0).f_px);
+  WriteTruthFrames(ctx, plan, sim, w);
+  WriteTruthTrials(ctx, plan, sim, w);
+  // The simulator's own class families (tasks: the groups co-clustering should find).
+  std::vector<std::string> class_names, class_groups;
+  for (const auto& c : p.classes) class_names.push_back(c.name), class_groups.push_back(c.Family());
+  w.WriteStrings("classes/name", class_names);
+  w.WriteStrings("classes/group", class_groups);
+  WriteTruthGaze(sim, w);
+  std::vector<double> blink_start_s, blink_end_s;
+  for (const Blink& b : sim.built.timeline.blinks) blink_start_s.push_back(b.t0), blink_end_s.push_back(b.t1);
+  w.WriteVector("blinks/start_s", blink_start_s, "s");
+  w.WriteVector("blinks/end_s", blink_end_s, "s");
+  std::vector<double> jump_start_s, jump_end_s, jump_angle_deg;
+  for (const TrackingJump& j : sim.built.jumps)
+    jump_start_s.push_back(j.t0), jump_end_s.push_back(j.t1), jump_angle_deg.push_back(j.angle_deg);
+  w.WriteVector("tracking_jumps/start_s", jump_start_s, "s");
+  w.WriteVector("tracking_jumps/end_s", jump_end_s, "s");
+  w.WriteVector("tracking_jumps/angle_deg", jump_angle_deg, "deg");
+  w.Commit();
+  return truth;
+}
+
+// One recording: simulate it (streaming the rendered video to world.avi), then write the device
+// files and the truth.
+GraspRecordingSummary WriteRecording(const Context& ctx, const RecordingPlan& plan, int rec_index, Progress* progress,
+                                     std::vector<double>* leads) {
+  const GraspParams& p = ctx.p;
+  const fs::path dir = ctx.out / plan.name;
+  fs::create_directories(dir);
+  std::unique_ptr<MjpgWriter> video;
+  VideoSink video_sink;
+  if (p.experiment != "vr" && ctx.options.video && p.render_video) {
+    video = std::make_unique<MjpgWriter>(dir / "world.avi", p.video_fps, p.frame_width_px, p.frame_height_px, p.video_quality);
+    video_sink = [&video](const cv::Mat& bgr) { video->WriteBgr(bgr.data); };
   }
-  sum.files.push_back(truth);
+  const SimulatedRecording sim = SimulateRecording(ctx, plan, rec_index, video_sink, progress, leads);
+  if (video) video->Close();
+
+  GraspRecordingSummary sum;
+  sum.name = plan.name;
+  sum.subject = p.subjects[static_cast<std::size_t>(plan.subject)].name;
+  for (int o : plan.scene) sum.objects.push_back(p.objects[static_cast<std::size_t>(o)].name);
+  sum.frames = sim.num_frames;
+  sum.gaze_samples = static_cast<std::int64_t>(sim.gaze.rows.size());
+  sum.trials = static_cast<int>(sim.built.timeline.trials.size());
+  sum.class_frames = sim.class_frames;
+  WriteDeviceFiles(ctx, plan, sim, dir, &sum);
+  sum.files.push_back(WriteTruth(ctx, plan, sim));
   for (const auto& f : sum.files) sum.bytes += FileSize(f);
   return sum;
 }
