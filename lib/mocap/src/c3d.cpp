@@ -309,15 +309,9 @@ std::string StripPrefix(const std::string& label, const std::string& prefix) {
   return label;
 }
 
-}  // namespace
-
-MocapRecording ReadC3d(const std::filesystem::path& path) {
-  const std::string file = path.string();
-  const std::string data = ReadFile(path);
-  MocapRecording rec;
-  rec.metadata.source_format = "c3d";
-
-  // Some exporters prepend empty 512-byte blocks; pointers then count from the header.
+// Some exporters prepend empty 512-byte blocks; pointers then count from the header. Returns
+// the byte offset of the header block.
+std::size_t SkipLeadingZeroBlocks(const std::string& data, const std::string& file, RepairLog& repairs) {
   std::size_t base = 0;
   auto all_zero = [&](std::size_t off) {
     const std::size_t n = std::min(kBlock, data.size() - off);
@@ -328,9 +322,29 @@ MocapRecording ReadC3d(const std::filesystem::path& path) {
   if (base > 0) {
     if (base + kBlock > data.size())
       throw InputError::At(file, "header", "a C3D header block", "only zero bytes");
-    rec.repairs.Add("c3d.leading_zero_blocks", static_cast<std::int64_t>(base / kBlock));
+    repairs.Add("c3d.leading_zero_blocks", static_cast<std::int64_t>(base / kBlock));
   }
-  ByteView bytes(data, base, file);
+  return base;
+}
+
+// The header block's words, as written; the parameters may override some of them.
+struct C3dHeader {
+  std::size_t param_off = 0;     // byte offset of the parameter section
+  std::size_t param_blocks = 0;  // the parameter section's length in blocks, as it says
+  int num_points = 0;
+  int analog_words = 0;  // analog words per point frame
+  int first_frame = 0;   // 1-based
+  int last_frame = 0;
+  double scale = 0;  // negative: float storage
+  std::size_t data_start_block = 0;
+  int analog_per_frame = 0;  // analog samples per point frame
+  double rate_hz = 0;
+};
+
+// Reads the header block and the parameter section's processor byte, which sets the byte order
+// of everything after it.
+C3dHeader ReadHeader(ByteView& bytes) {
+  const std::string& file = bytes.file();
   bytes.Need(0, kBlock, "header block");
   const std::uint8_t key = bytes.U8(1, "header");
   if (key != 0x50)
@@ -338,12 +352,13 @@ MocapRecording ReadC3d(const std::filesystem::path& path) {
   const std::uint8_t param_block = bytes.U8(0, "header");
   if (param_block == 0)
     throw InputError::At(file, "header word 1, byte 1 (parameter block pointer)", "a block number >= 1", "0");
-  const std::size_t param_off = (param_block - 1) * kBlock;
-  if (param_off + 4 > bytes.size())
+  C3dHeader header;
+  header.param_off = (param_block - 1) * kBlock;
+  if (header.param_off + 4 > bytes.size())
     throw InputError::At(file, "header word 1, byte 1 (parameter block pointer)",
                          fmt::format("a block inside the file ({} blocks)", bytes.size() / kBlock),
                          fmt::format("block {}", param_block));
-  const std::uint8_t proc_byte = bytes.U8(param_off + 3, "parameter section header");
+  const std::uint8_t proc_byte = bytes.U8(header.param_off + 3, "parameter section header");
   switch (proc_byte) {
     case 84: bytes.set_processor(Processor::kIntel); break;
     case 85: bytes.set_processor(Processor::kDec); break;
@@ -352,87 +367,123 @@ MocapRecording ReadC3d(const std::filesystem::path& path) {
       throw InputError::At(file, "parameter section byte 4 (processor type)", "84 (Intel), 85 (DEC) or 86 (MIPS)",
                            std::to_string(proc_byte));
   }
-  const int num_points_header = bytes.U16(2, "header word 2");
-  const int analog_words = bytes.U16(4, "header word 3");
-  const int first_frame_header = bytes.U16(6, "header word 4");
-  const int last_frame_header = bytes.U16(8, "header word 5");
-  double scale = bytes.Real(12, "header words 7-8 (scale)");
-  std::size_t data_start_block = bytes.U16(16, "header word 9");
-  const int analog_per_frame = bytes.U16(18, "header word 10");
-  double rate_hz = bytes.Real(20, "header words 11-12 (frame rate)");
+  header.num_points = bytes.U16(2, "header word 2");
+  header.analog_words = bytes.U16(4, "header word 3");
+  header.first_frame = bytes.U16(6, "header word 4");
+  header.last_frame = bytes.U16(8, "header word 5");
+  header.scale = bytes.Real(12, "header words 7-8 (scale)");
+  header.data_start_block = bytes.U16(16, "header word 9");
+  header.analog_per_frame = bytes.U16(18, "header word 10");
+  header.rate_hz = bytes.Real(20, "header words 11-12 (frame rate)");
+  header.param_blocks = bytes.U8(header.param_off + 2, "parameter section header");
+  return header;
+}
 
-  const std::size_t param_blocks = bytes.U8(param_off + 2, "parameter section header");
-  const std::size_t data_off_header = data_start_block > 0 ? (data_start_block - 1) * kBlock : 0;
-  std::size_t section_end = param_off + std::max<std::size_t>(param_blocks, 1) * kBlock;
+// Parses the parameter chain, which may run past the section's stated end but not into the data.
+ParamTable ReadParameters(const ByteView& bytes, const C3dHeader& header, RepairLog& repairs) {
+  const std::size_t data_off_header = header.data_start_block > 0 ? (header.data_start_block - 1) * kBlock : 0;
+  std::size_t section_end = header.param_off + std::max<std::size_t>(header.param_blocks, 1) * kBlock;
   std::size_t hard_limit = bytes.size();
-  if (data_off_header > param_off) hard_limit = std::min(hard_limit, data_off_header);
+  if (data_off_header > header.param_off) hard_limit = std::min(hard_limit, data_off_header);
   ParamTable params(bytes);
-  params.Parse(param_off, section_end, hard_limit, rec.repairs);
+  params.Parse(header.param_off, section_end, hard_limit, repairs);
+  return params;
+}
 
-  // ---- header vs parameters -------------------------------------------------
-  const int num_points = num_points_header;
-  if (auto used = params.Count("POINT:USED"); used && *used != num_points)
-    rec.repairs.Add("c3d.point_used_differs_from_header");  // the header defines the data layout
-  if (!(std::isfinite(scale) && scale != 0.0)) {
-    auto s = params.Number("POINT:SCALE");
-    if (!s || !std::isfinite(*s) || *s == 0.0)
+// Where and how the point frames are stored, after the parameters filled the header's gaps.
+struct PointLayout {
+  double scale = 0;  // integer storage: file units per step
+  bool float_storage = false;
+  double abs_scale = 0;      // residual units per step
+  std::size_t data_off = 0;  // byte offset of the first frame
+  double rate_hz = 0;
+  std::size_t word_bytes = 0;
+  std::size_t frame_bytes = 0;  // points and analog samples of one frame
+};
+
+PointLayout ResolvePointLayout(const ByteView& bytes, const C3dHeader& header, const ParamTable& params,
+                               RepairLog& repairs) {
+  const std::string& file = bytes.file();
+  if (auto used = params.Count("POINT:USED"); used && *used != header.num_points)
+    repairs.Add("c3d.point_used_differs_from_header");  // the header defines the data layout
+  PointLayout layout;
+  layout.scale = header.scale;
+  if (!(std::isfinite(layout.scale) && layout.scale != 0.0)) {
+    auto point_scale = params.Number("POINT:SCALE");
+    if (!point_scale || !std::isfinite(*point_scale) || *point_scale == 0.0)
       throw InputError::At(file, "header words 7-8 (scale) and parameter POINT:SCALE", "a non-zero finite scale",
-                           fmt::format("{}", scale));
-    scale = *s;
-    rec.repairs.Add("c3d.scale_from_parameter");
+                           fmt::format("{}", layout.scale));
+    layout.scale = *point_scale;
+    repairs.Add("c3d.scale_from_parameter");
   }
-  const bool float_storage = scale < 0.0;
-  const double abs_scale = std::abs(scale);
+  layout.float_storage = layout.scale < 0.0;
+  layout.abs_scale = std::abs(layout.scale);
+  std::size_t data_start_block = header.data_start_block;
   if (data_start_block == 0) {
-    auto ds = params.Count("POINT:DATA_START");
-    if (!ds || *ds == 0)
+    auto point_data_start = params.Count("POINT:DATA_START");
+    if (!point_data_start || *point_data_start == 0)
       throw InputError::At(file, "header word 9 and parameter POINT:DATA_START", "a data start block >= 1", "0");
-    data_start_block = static_cast<std::size_t>(*ds);
-    rec.repairs.Add("c3d.data_start_from_parameter");
+    data_start_block = static_cast<std::size_t>(*point_data_start);
+    repairs.Add("c3d.data_start_from_parameter");
   }
-  const std::size_t data_off = (data_start_block - 1) * kBlock;
-  if (data_off >= bytes.size())
+  layout.data_off = (data_start_block - 1) * kBlock;
+  if (layout.data_off >= bytes.size())
     throw InputError::At(file, "header word 9 (data start block)",
                          fmt::format("a block inside the file ({} blocks)", (bytes.size() + kBlock - 1) / kBlock),
                          fmt::format("block {}", data_start_block));
-  if (!(std::isfinite(rate_hz) && rate_hz > 0.0)) {
-    auto r = params.Number("POINT:RATE");
-    if (!r || !std::isfinite(*r) || *r <= 0.0)
+  layout.rate_hz = header.rate_hz;
+  if (!(std::isfinite(layout.rate_hz) && layout.rate_hz > 0.0)) {
+    auto point_rate = params.Number("POINT:RATE");
+    if (!point_rate || !std::isfinite(*point_rate) || *point_rate <= 0.0)
       throw InputError::At(file, "header words 11-12 (frame rate) and parameter POINT:RATE", "a positive rate",
-                           fmt::format("{}", rate_hz));
-    rate_hz = *r;
-    rec.repairs.Add("c3d.rate_from_parameter");
+                           fmt::format("{}", layout.rate_hz));
+    layout.rate_hz = *point_rate;
+    repairs.Add("c3d.rate_from_parameter");
   }
-  rec.rate_hz = rate_hz;
-
   // Analog data is skipped, but its size must be right to find the next frame.
-  const std::size_t word_bytes = float_storage ? 4 : 2;
-  const std::size_t frame_bytes = (static_cast<std::size_t>(num_points) * 4 + analog_words) * word_bytes;
+  layout.word_bytes = layout.float_storage ? 4 : 2;
+  layout.frame_bytes = (static_cast<std::size_t>(header.num_points) * 4 + header.analog_words) * layout.word_bytes;
+  return layout;
+}
+
+// The analog channels' count and rate (their samples are not read).
+void ReadAnalogMetadata(const C3dHeader& header, const ParamTable& params, double rate_hz, MocapRecording* rec) {
   auto analog_used = params.Count("ANALOG:USED");
-  if (analog_words > 0) {
+  if (header.analog_words > 0) {
     if (!analog_used) {
-      rec.repairs.Add("c3d.analog_used_missing");
-      analog_used = analog_per_frame > 0 ? analog_words / analog_per_frame : 0;
-    } else if (analog_per_frame > 0 && *analog_used * analog_per_frame != analog_words) {
-      rec.repairs.Add("c3d.analog_used_differs_from_header");
+      rec->repairs.Add("c3d.analog_used_missing");
+      analog_used = header.analog_per_frame > 0 ? header.analog_words / header.analog_per_frame : 0;
+    } else if (header.analog_per_frame > 0 && *analog_used * header.analog_per_frame != header.analog_words) {
+      rec->repairs.Add("c3d.analog_used_differs_from_header");
     }
-    if (!params.Find("ANALOG:LABELS")) rec.repairs.Add("c3d.analog_labels_missing");
-    auto arate = params.Number("ANALOG:RATE");
-    if (!arate || !std::isfinite(*arate) || *arate <= 0.0) {
-      rec.repairs.Add("c3d.analog_rate_missing");
-      rec.metadata.analog_rate_hz = rate_hz * analog_per_frame;
+    if (!params.Find("ANALOG:LABELS")) rec->repairs.Add("c3d.analog_labels_missing");
+    auto analog_rate = params.Number("ANALOG:RATE");
+    if (!analog_rate || !std::isfinite(*analog_rate) || *analog_rate <= 0.0) {
+      rec->repairs.Add("c3d.analog_rate_missing");
+      rec->metadata.analog_rate_hz = rate_hz * header.analog_per_frame;
     } else {
-      rec.metadata.analog_rate_hz = *arate;
+      rec->metadata.analog_rate_hz = *analog_rate;
     }
   }
-  rec.metadata.analog_channels = static_cast<int>(analog_words > 0 ? analog_used.value_or(0) : 0);
+  rec->metadata.analog_channels = static_cast<int>(header.analog_words > 0 ? analog_used.value_or(0) : 0);
+}
 
-  // ---- frame count: the header's 16-bit words overflow above 65535 frames -----
+struct FrameRange {
+  std::int64_t first_frame = 0;
+  std::int64_t num_frames = 0;
+};
+
+// The frame count: the header's 16-bit words overflow above 65535 frames, so the TRIAL fields,
+// POINT:FRAMES or the file size may say more. Throws when the data holds fewer frames.
+FrameRange CountFrames(const ByteView& bytes, const C3dHeader& header, const PointLayout& layout,
+                       const ParamTable& params, RepairLog& repairs) {
+  const std::string& file = bytes.file();
+  const std::size_t data_off = layout.data_off, frame_bytes = layout.frame_bytes;
   const std::int64_t available =
       frame_bytes == 0 ? 0 : static_cast<std::int64_t>((bytes.size() - data_off) / frame_bytes);
-  std::int64_t first_frame = first_frame_header;
+  std::int64_t first_frame = header.first_frame;
   const std::int64_t header_frames =
-      last_frame_header >= first_frame_header ? last_frame_header - first_frame_header + 1 : 0;
+      header.last_frame >= header.first_frame ? header.last_frame - header.first_frame + 1 : 0;
   std::int64_t num_frames = header_frames;
   std::string frames_source = "header words 4-5";
   auto start_field = params.Numbers("TRIAL:ACTUAL_START_FIELD");
@@ -440,22 +491,23 @@ MocapRecording ReadC3d(const std::filesystem::path& path) {
   auto as_u16 = [](double v) { return static_cast<std::int64_t>(v < 0 ? v + 65536 : v); };
   if (start_field.size() >= 2 && end_field.size() >= 2 && params.Find("TRIAL:ACTUAL_START_FIELD")->type == 2 &&
       params.Find("TRIAL:ACTUAL_END_FIELD")->type == 2) {
-    const std::int64_t s = as_u16(start_field[0]) + 65536 * as_u16(start_field[1]);
-    const std::int64_t e = as_u16(end_field[0]) + 65536 * as_u16(end_field[1]);
-    if (e >= s && s >= 0) {
+    const std::int64_t start = as_u16(start_field[0]) + 65536 * as_u16(start_field[1]);
+    const std::int64_t end = as_u16(end_field[0]) + 65536 * as_u16(end_field[1]);
+    if (end >= start && start >= 0) {
       // A zero first frame has header word 4 = 1 (header frames are 1-based).
-      const bool header_agrees = e - s + 1 == header_frames && (s == first_frame_header || (s == 0 && first_frame_header == 1));
-      if (!header_agrees) rec.repairs.Add("c3d.frames_from_trial_fields");
-      first_frame = s;
-      num_frames = e - s + 1;
+      const bool header_agrees = end - start + 1 == header_frames &&
+                                 (start == header.first_frame || (start == 0 && header.first_frame == 1));
+      if (!header_agrees) repairs.Add("c3d.frames_from_trial_fields");
+      first_frame = start;
+      num_frames = end - start + 1;
       frames_source = "parameters TRIAL:ACTUAL_START_FIELD/ACTUAL_END_FIELD";
     }
-  } else if (auto pf = params.Count("POINT:FRAMES"); pf && *pf != header_frames && *pf > 0) {
-    rec.repairs.Add("c3d.frames_from_point_frames");
-    num_frames = *pf;
+  } else if (auto point_frames = params.Count("POINT:FRAMES"); point_frames && *point_frames != header_frames && *point_frames > 0) {
+    repairs.Add("c3d.frames_from_point_frames");
+    num_frames = *point_frames;
     frames_source = "parameter POINT:FRAMES";
   }
-  if (last_frame_header == 65535 && frames_source == "header words 4-5" && available > num_frames) {
+  if (header.last_frame == 65535 && frames_source == "header words 4-5" && available > num_frames) {
     num_frames = available;
     // Block padding after the last frame reads as whole frames of zero bytes.
     auto zero_frame = [&](std::int64_t f) {
@@ -463,9 +515,10 @@ MocapRecording ReadC3d(const std::filesystem::path& path) {
       return std::all_of(chars.begin(), chars.end(), [](char ch) { return ch == 0; });
     };
     while (num_frames > header_frames && zero_frame(num_frames - 1)) --num_frames;
-    rec.repairs.Add("c3d.frames_from_file_size");
+    repairs.Add("c3d.frames_from_file_size");
     frames_source = "file size";
   }
+  const int num_points = header.num_points;
   if (num_frames <= 0 || num_points == 0)
     throw InputError::At(file, num_points == 0 ? std::string("header word 2 (point count)") : frames_source,
                          "at least one frame of at least one point",
@@ -475,9 +528,22 @@ MocapRecording ReadC3d(const std::filesystem::path& path) {
                          fmt::format("{} frames ({}) of {} bytes from byte {}", num_frames, frames_source, frame_bytes,
                                      data_off),
                          fmt::format("{} bytes in the file: truncated after frame {}", bytes.size(), available));
-  rec.first_frame = first_frame;
+  return {first_frame, num_frames};
+}
 
-  // ---- labels, units, subject, model-output groups ---------------------------
+std::string FirstString(const ParamTable& params, const std::string& key) {
+  auto v = params.Strings(key);
+  return v.empty() ? std::string() : v[0];
+}
+
+struct PointLabels {
+  std::vector<std::string> names;  // one per point, unique, without the subject prefix
+  std::string subject_prefix;      // "Name:" or ""
+};
+
+// POINT:LABELS (continued in LABELS2, ...), the shared subject prefix stripped; empty labels
+// are named by index and duplicates renamed.
+PointLabels ReadPointLabels(const ParamTable& params, int num_points, RepairLog& repairs) {
   std::vector<std::string> labels = params.Strings("POINT:LABELS");
   for (int k = 2; labels.size() < static_cast<std::size_t>(num_points); ++k) {
     const std::string key = fmt::format("POINT:LABELS{}", k);
@@ -486,7 +552,7 @@ MocapRecording ReadC3d(const std::filesystem::path& path) {
     labels.insert(labels.end(), more.begin(), more.end());
   }
   if (labels.size() < static_cast<std::size_t>(num_points)) {
-    rec.repairs.Add("c3d.labels_missing", num_points - static_cast<std::int64_t>(labels.size()));
+    repairs.Add("c3d.labels_missing", num_points - static_cast<std::int64_t>(labels.size()));
     for (std::size_t i = labels.size(); i < static_cast<std::size_t>(num_points); ++i) labels.push_back("");
   }
   labels.resize(static_cast<std::size_t>(num_points));
@@ -495,151 +561,192 @@ MocapRecording ReadC3d(const std::filesystem::path& path) {
     labels[i] = StripPrefix(labels[i], prefix);
     if (labels[i].empty()) {
       labels[i] = fmt::format("POINT{}", i + 1);
-      rec.repairs.Add("c3d.label_empty_named_by_index");
+      repairs.Add("c3d.label_empty_named_by_index");
     }
   }
   if (const std::int64_t renamed = MakeNamesUnique(labels).renamed; renamed > 0)
-    rec.repairs.Add("c3d.label_duplicate_renamed", renamed);
-  if (!prefix.empty()) {
-    rec.metadata.subject = prefix.substr(0, prefix.size() - 1);
+    repairs.Add("c3d.label_duplicate_renamed", renamed);
+  return {std::move(labels), prefix};
+}
+
+// Subject and the writing software.
+void ReadDescriptiveMetadata(const ParamTable& params, const std::string& subject_prefix, MocapMetadata* metadata) {
+  if (!subject_prefix.empty()) {
+    metadata->subject = subject_prefix.substr(0, subject_prefix.size() - 1);
   } else if (params.Count("SUBJECTS:USED").value_or(0) == 1) {
     auto names = params.Strings("SUBJECTS:NAMES");
-    if (!names.empty()) rec.metadata.subject = names[0];
+    if (!names.empty()) metadata->subject = names[0];
   }
-  auto first_string = [&](const std::string& key) {
-    auto v = params.Strings(key);
-    return v.empty() ? std::string() : v[0];
-  };
-  rec.metadata.manufacturer = first_string("MANUFACTURER:COMPANY");
-  rec.metadata.software = first_string("MANUFACTURER:SOFTWARE");
-  rec.metadata.software_version = first_string("MANUFACTURER:VERSION_LABEL");
-  if (rec.metadata.software_version.empty())
-    rec.metadata.software_version = first_string("MANUFACTURER:SOFTWARE_VERSION");
+  metadata->manufacturer = FirstString(params, "MANUFACTURER:COMPANY");
+  metadata->software = FirstString(params, "MANUFACTURER:SOFTWARE");
+  metadata->software_version = FirstString(params, "MANUFACTURER:VERSION_LABEL");
+  if (metadata->software_version.empty()) metadata->software_version = FirstString(params, "MANUFACTURER:SOFTWARE_VERSION");
+}
 
-  std::string units = first_string("POINT:UNITS");
+// Millimetres per unit of POINT:UNITS (mm when missing); throws on a unit that is not a length.
+double PointUnitToMm(const std::string& file, const ParamTable& params, MocapRecording* rec) {
+  std::string units = FirstString(params, "POINT:UNITS");
   if (units.empty()) {
     units = "mm";
-    rec.repairs.Add("c3d.point_units_missing_assumed_mm");
+    rec->repairs.Add("c3d.point_units_missing_assumed_mm");
   }
   bool known = false;
   const double to_mm = LengthUnitToMm(units, &known);
   if (!known) throw InputError::At(file, "parameter POINT:UNITS", "mm, cm, m or in", input::Quote(units));
-  rec.metadata.source_point_units = units;
+  rec->metadata.source_point_units = units;
+  return to_mm;
+}
 
-  // Which points are model outputs, and in which unit.
+// Which points are model outputs (angles, forces, ..., POINT:TYPE_GROUPS), and in which unit:
+// label -> unit.
+std::map<std::string, std::string> ModelOutputUnits(const ParamTable& params, const std::string& subject_prefix) {
   std::vector<std::pair<std::string, std::string>> type_groups = {
       {"ANGLES", "ANGLE"},     {"FORCES", "FORCE"},         {"MOMENTS", "MOMENT"},
       {"POWERS", "POWER"},     {"SCALARS", "SCALAR"},       {"REACTIONS", "REACTION"},
       {"MODELED_MARKERS", "MODELED_MARKER"}};
-  if (auto tg = params.Strings("POINT:TYPE_GROUPS"); tg.size() >= 2) {
-    for (std::size_t i = 0; i + 1 < tg.size(); i += 2)
-      if (!tg[i].empty()) type_groups.emplace_back(Upper(tg[i]), Upper(tg[i + 1]));
+  if (auto extra_groups = params.Strings("POINT:TYPE_GROUPS"); extra_groups.size() >= 2) {
+    for (std::size_t i = 0; i + 1 < extra_groups.size(); i += 2)
+      if (!extra_groups[i].empty()) type_groups.emplace_back(Upper(extra_groups[i]), Upper(extra_groups[i + 1]));
   }
-  std::map<std::string, std::string> output_unit;  // label -> unit
+  std::map<std::string, std::string> output_unit;
   for (const auto& [group, unit_prefix] : type_groups) {
-    const std::string unit = first_string("POINT:" + unit_prefix + "_UNITS");
+    const std::string unit = FirstString(params, "POINT:" + unit_prefix + "_UNITS");
     for (const auto& l : params.Strings("POINT:" + group)) {
-      const std::string name = StripPrefix(l, prefix);
+      const std::string name = StripPrefix(l, subject_prefix);
       if (!name.empty() && !output_unit.count(name)) output_unit[name] = unit;
     }
   }
+  return output_unit;
+}
+
+struct Sample {
+  double x, y, z;
+  bool valid;
+  double residual;  // in file units
+};
+
+// One point of one frame. Counts float residuals that are plain values, not packed words.
+Sample ReadSample(const ByteView& bytes, const PointLayout& layout, std::size_t off, const std::string& record,
+                  std::int64_t* num_plain_residual) {
+  Sample s{};
+  if (layout.float_storage) {
+    s.x = bytes.Real(off, record);
+    s.y = bytes.Real(off + 4, record);
+    s.z = bytes.Real(off + 8, record);
+    const double r = bytes.Real(off + 12, record);
+    // The float normally holds the 16-bit residual word; writers that store it
+    // unsigned give 65535 for -1 (e.g. Vicon Workstation DEC files).
+    if (!std::isfinite(r) || r < 0.0 || r > 65535.0) {
+      s.valid = false;
+    } else if (r != std::floor(r)) {
+      s.valid = true;  // a plain residual value, not a packed word
+      s.residual = r;
+      ++*num_plain_residual;
+    } else {
+      const int w = static_cast<int>(r);
+      s.valid = w < 32768;
+      s.residual = s.valid ? static_cast<double>(w & 0xff) * layout.abs_scale : kNaN;
+    }
+  } else {
+    s.x = bytes.I16(off, record) * layout.scale;
+    s.y = bytes.I16(off + 2, record) * layout.scale;
+    s.z = bytes.I16(off + 4, record) * layout.scale;
+    const std::int16_t r = bytes.I16(off + 6, record);
+    s.valid = r >= 0;
+    s.residual = s.valid ? static_cast<double>(r & 0xff) * layout.abs_scale : kNaN;
+  }
+  return s;
+}
+
+// Reads every frame's markers (in mm; invalid, non-finite and all-zero samples stay missing)
+// and model outputs (in file units) into `out`, counting the missing samples as repairs.
+void ReadPointFrames(const ByteView& bytes, const PointLayout& layout, const std::vector<int>& marker_points,
+                     const std::vector<int>& output_points, double to_mm, int num_frames, MocapRecording* out) {
+  std::int64_t num_plain_residual = 0;
+  std::int64_t num_invalid = 0, num_nonfinite = 0, num_zero = 0;
+  const std::string record = "point data";
+  for (int f = 0; f < num_frames; ++f) {
+    const std::size_t frame_off = layout.data_off + static_cast<std::size_t>(f) * layout.frame_bytes;
+    auto point_off = [&](int point) { return frame_off + static_cast<std::size_t>(point) * 4 * layout.word_bytes; };
+    for (std::size_t mi = 0; mi < marker_points.size(); ++mi) {
+      const Sample s = ReadSample(bytes, layout, point_off(marker_points[mi]), record, &num_plain_residual);
+      const int m = static_cast<int>(mi);
+      if (!s.valid) {
+        ++num_invalid;
+        continue;
+      }
+      if (!std::isfinite(s.x) || !std::isfinite(s.y) || !std::isfinite(s.z)) {
+        ++num_nonfinite;
+        continue;
+      }
+      if (s.x == 0.0 && s.y == 0.0 && s.z == 0.0) {
+        ++num_zero;
+        continue;
+      }
+      out->positions_mm[static_cast<std::size_t>(f)].col(m) = Eigen::Vector3d(s.x, s.y, s.z) * to_mm;
+      out->visible(f, m) = true;
+      out->residual_mm(f, m) = s.residual * to_mm;
+    }
+    for (std::size_t oi = 0; oi < output_points.size(); ++oi) {
+      const Sample s = ReadSample(bytes, layout, point_off(output_points[oi]), record, &num_plain_residual);
+      if (!s.valid || !std::isfinite(s.x) || !std::isfinite(s.y) || !std::isfinite(s.z)) continue;
+      out->model_outputs[oi].values.row(f) = Eigen::RowVector3d(s.x, s.y, s.z);
+    }
+  }
+  out->repairs.Add("c3d.residual_negative_missing", num_invalid);
+  out->repairs.Add("c3d.nonfinite_coordinate_missing", num_nonfinite);
+  out->repairs.Add("c3d.zero_position_missing", num_zero);
+  out->repairs.Add("c3d.float_residual_not_a_word", num_plain_residual);
+}
+
+}  // namespace
+
+MocapRecording ReadC3d(const std::filesystem::path& path) {
+  const std::string file = path.string();
+  const std::string data = ReadFile(path);
+  // Header-side facts (metadata, repairs, frame range) gathered before the frames are read.
+  MocapRecording rec;
+  rec.metadata.source_format = "c3d";
+  ByteView bytes(data, SkipLeadingZeroBlocks(data, file, rec.repairs), file);
+  const C3dHeader header = ReadHeader(bytes);
+  const ParamTable params = ReadParameters(bytes, header, rec.repairs);
+  const PointLayout layout = ResolvePointLayout(bytes, header, params, rec.repairs);
+  rec.rate_hz = layout.rate_hz;
+  ReadAnalogMetadata(header, params, layout.rate_hz, &rec);
+  const FrameRange frames = CountFrames(bytes, header, layout, params, rec.repairs);
+  rec.first_frame = frames.first_frame;
+
+  const int num_points = header.num_points;
+  const PointLabels labels = ReadPointLabels(params, num_points, rec.repairs);
+  ReadDescriptiveMetadata(params, labels.subject_prefix, &rec.metadata);
+  const double to_mm = PointUnitToMm(file, params, &rec);
+  std::map<std::string, std::string> output_unit = ModelOutputUnits(params, labels.subject_prefix);
   // Per-point units written by WriteC3d, exact where a POINT group mixes units.
   const auto per_point_units = params.Strings("POINT:HANDPOSE_UNITS");
-
   std::vector<int> marker_points;
   std::vector<int> output_points;
   for (int p = 0; p < num_points; ++p)
-    (output_unit.count(labels[static_cast<std::size_t>(p)]) ? output_points : marker_points).push_back(p);
+    (output_unit.count(labels.names[static_cast<std::size_t>(p)]) ? output_points : marker_points).push_back(p);
 
-  // ---- point data --------------------------------------------------------------
-  const int nf = static_cast<int>(num_frames);
+  const int num_frames = static_cast<int>(frames.num_frames);
   std::vector<std::string> marker_labels;
-  for (int p : marker_points) marker_labels.push_back(labels[static_cast<std::size_t>(p)]);
-  MocapRecording out = MakeEmptyRecording(nf, std::move(marker_labels), rate_hz);
+  for (int p : marker_points) marker_labels.push_back(labels.names[static_cast<std::size_t>(p)]);
+  MocapRecording out = MakeEmptyRecording(num_frames, std::move(marker_labels), layout.rate_hz);
   out.first_frame = rec.first_frame;
   out.metadata = rec.metadata;
   out.repairs = rec.repairs;
   for (int p : output_points) {
     MocapChannel ch;
-    ch.name = labels[static_cast<std::size_t>(p)];
+    ch.name = labels.names[static_cast<std::size_t>(p)];
     ch.components = {"X", "Y", "Z"};
     std::string unit = output_unit[ch.name];
     if (static_cast<std::size_t>(p) < per_point_units.size() && !per_point_units[static_cast<std::size_t>(p)].empty())
       unit = per_point_units[static_cast<std::size_t>(p)];
     ch.units.assign(3, unit);
-    ch.values.setConstant(nf, 3, kNaN);
+    ch.values.setConstant(num_frames, 3, kNaN);
     out.model_outputs.push_back(std::move(ch));
   }
-
-  struct Sample {
-    double x, y, z;
-    bool valid;
-    double residual;  // in file units
-  };
-  std::int64_t n_plain_residual = 0;
-  auto read_sample = [&](std::size_t off, const std::string& rec_name) {
-    Sample s{};
-    if (float_storage) {
-      s.x = bytes.Real(off, rec_name);
-      s.y = bytes.Real(off + 4, rec_name);
-      s.z = bytes.Real(off + 8, rec_name);
-      const double r = bytes.Real(off + 12, rec_name);
-      // The float normally holds the 16-bit residual word; writers that store it
-      // unsigned give 65535 for -1 (e.g. Vicon Workstation DEC files).
-      if (!std::isfinite(r) || r < 0.0 || r > 65535.0) {
-        s.valid = false;
-      } else if (r != std::floor(r)) {
-        s.valid = true;  // a plain residual value, not a packed word
-        s.residual = r;
-        ++n_plain_residual;
-      } else {
-        const int w = static_cast<int>(r);
-        s.valid = w < 32768;
-        s.residual = s.valid ? static_cast<double>(w & 0xff) * abs_scale : kNaN;
-      }
-    } else {
-      s.x = bytes.I16(off, rec_name) * scale;
-      s.y = bytes.I16(off + 2, rec_name) * scale;
-      s.z = bytes.I16(off + 4, rec_name) * scale;
-      const std::int16_t r = bytes.I16(off + 6, rec_name);
-      s.valid = r >= 0;
-      s.residual = s.valid ? static_cast<double>(r & 0xff) * abs_scale : kNaN;
-    }
-    return s;
-  };
-  std::int64_t n_invalid = 0, n_nonfinite = 0, n_zero = 0;
-  const std::string rec_name = "point data";
-  for (int f = 0; f < nf; ++f) {
-    const std::size_t frame_off = data_off + static_cast<std::size_t>(f) * frame_bytes;
-    for (std::size_t mi = 0; mi < marker_points.size(); ++mi) {
-      const Sample s = read_sample(frame_off + static_cast<std::size_t>(marker_points[mi]) * 4 * word_bytes, rec_name);
-      const int m = static_cast<int>(mi);
-      if (!s.valid) {
-        ++n_invalid;
-        continue;
-      }
-      if (!std::isfinite(s.x) || !std::isfinite(s.y) || !std::isfinite(s.z)) {
-        ++n_nonfinite;
-        continue;
-      }
-      if (s.x == 0.0 && s.y == 0.0 && s.z == 0.0) {
-        ++n_zero;
-        continue;
-      }
-      out.positions_mm[static_cast<std::size_t>(f)].col(m) = Eigen::Vector3d(s.x, s.y, s.z) * to_mm;
-      out.visible(f, m) = true;
-      out.residual_mm(f, m) = s.residual * to_mm;
-    }
-    for (std::size_t oi = 0; oi < output_points.size(); ++oi) {
-      const Sample s = read_sample(frame_off + static_cast<std::size_t>(output_points[oi]) * 4 * word_bytes, rec_name);
-      if (!s.valid || !std::isfinite(s.x) || !std::isfinite(s.y) || !std::isfinite(s.z)) continue;
-      out.model_outputs[oi].values.row(f) = Eigen::RowVector3d(s.x, s.y, s.z);
-    }
-  }
-  out.repairs.Add("c3d.residual_negative_missing", n_invalid);
-  out.repairs.Add("c3d.nonfinite_coordinate_missing", n_nonfinite);
-  out.repairs.Add("c3d.zero_position_missing", n_zero);
-  out.repairs.Add("c3d.float_residual_not_a_word", n_plain_residual);
+  ReadPointFrames(bytes, layout, marker_points, output_points, to_mm, num_frames, &out);
   // Length-valued outputs (modelled markers) follow the point unit conversion.
   for (auto& ch : out.model_outputs) {
     bool is_length = false;
