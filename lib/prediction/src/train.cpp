@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <fstream>
+#include <optional>
 
 #include <fmt/format.h>
 
@@ -218,228 +219,293 @@ void RunEpochs(GraspNet& net, torch::optim::SGD& opt, const NetworkConfig& c, in
 
 std::string ReadJsonText(const fs::path& p) { return ReadFile(p); }
 
-}  // namespace
-
-TrainResult TrainNetwork(const TrainOptions& o, const io::GraspSamples& train, const io::GraspSamples* val) {
-  const NetworkConfig& c = o.config;
-  ValidateConfig(c);
-  CheckData(c, train, val);
-  if (o.out_dir.empty()) throw UsageError("TrainNetwork: no output folder (--out)");
-  fs::create_directories(o.out_dir);
-  torch::set_num_threads(std::max(1, o.threads));
-  const fs::path cache = o.feature_cache.empty() ? o.out_dir / "features.h5" : o.feature_cache;
-  const fs::path state_path = o.out_dir / "train_state.json";
-
-  nlohmann::json saved_state;
-  bool resuming = false;
-  if (o.resume && fs::exists(state_path)) {
-    saved_state = nlohmann::json::parse(ReadJsonText(state_path), nullptr, false);
+// The saved state of an interrupted run (train_state.json) when --resume finds one; throws
+// when it was written with another configuration or seed.
+std::optional<nlohmann::json> LoadResumeState(const TrainOptions& options, const fs::path& state_path) {
+  if (options.resume && fs::exists(state_path)) {
+    nlohmann::json saved_state = nlohmann::json::parse(ReadJsonText(state_path), nullptr, false);
     if (saved_state.is_discarded())
       throw InputError::At(state_path.string(), "", "a JSON training state", "unparsable text");
     NetworkConfig before = ParseConfigToml(saved_state.at("config_toml").get<std::string>(), state_path.string());
-    NetworkConfig now = c;
+    NetworkConfig now = options.config;
     before.epochs = now.epochs;  // a resumed run may be extended
-    if (ToToml(before) != ToToml(now) || saved_state.at("seed").get<std::uint64_t>() != o.seed)
+    if (ToToml(before) != ToToml(now) || saved_state.at("seed").get<std::uint64_t>() != options.seed)
       throw ConfigError(fmt::format("{}: --resume with another configuration or seed than the interrupted run "
                                     "(start a new --out folder, or resume with the same settings)",
                                     state_path.string()));
-    resuming = true;
-  } else if (o.resume) {
-    LogWarn("--resume: {} has no training state; starting from scratch", o.out_dir.string());
+    return saved_state;
   }
+  if (options.resume) LogWarn("--resume: {} has no training state; starting from scratch", options.out_dir.string());
+  return std::nullopt;
+}
 
-  std::int64_t batches_run = 0;
-  internal::InputNorm norm = internal::FitNorm(c.kind, internal::SequenceChannels(c.kind, train), train);
-
-  // Frozen backbone: a TorchScript file, or the small CNN pre-trained on these training folds.
+// Frozen backbone: a TorchScript file, or the small CNN pre-trained on these training folds
+// (reloaded when resuming). Sets the image side of `dims`.
+std::optional<internal::Backbone> PrepareBackbone(const TrainOptions& options, const io::GraspSamples& train,
+                                                  bool resuming, internal::NetDims* dims, std::int64_t* batches_run) {
+  const NetworkConfig& config = options.config;
   std::optional<internal::Backbone> backbone;
-  internal::NetDims dims;
-  dims.classes = train.num_classes();
-  dims.sequence = UsesSequence(c.kind) ? static_cast<std::int64_t>(norm.mean.size()) : 0;
-  if (UsesImages(c.kind)) {
-    if (c.backbone != "small") {
-      backbone = internal::LoadTorchScriptBackbone(c);
-    } else if (c.backbone_training == "frozen") {
-      const fs::path backbone_path = o.out_dir / "backbone.pt";
-      internal::SmallCnn cnn(c.small_channels, c.image_size);
-      if (resuming && fs::exists(backbone_path)) {
-        torch::load(cnn, backbone_path.string());
-      } else {
-        // Pre-training: the hand network with a trainable small CNN, end to end, on `train` only.
-        NetworkConfig pre = c;
-        pre.kind = NetworkKind::kHand;
-        pre.epochs = c.pretrain_epochs;
-        internal::NetDims pre_dims{dims.classes, 0, 0, true};
-        torch::manual_seed(o.seed ^ 0x9E3779B97F4A7C15ull);
-        GraspNet pre_net(pre, pre_dims);
-        auto pre_opt = MakeOptimizer(pre_net, pre);
-        const auto pre_in = internal::BuildInputs(pre, train, {}, nullptr, {}, nullptr);
-        LoopHooks hooks;
-        hooks.order_stream = 1u << 20;
-        hooks.label = "backbone pre-training";
-        hooks.show_progress = o.show_progress;
-        RunEpochs(pre_net, pre_opt, pre, pre.epochs, pre_in, o.seed, {}, 0, hooks, &batches_run);
-        cnn = pre_net->backbone;
-        internal::SaveAtomic(backbone_path, [&](const std::string& p) { torch::save(cnn, p); });
-      }
-      backbone = internal::SmallBackbone(cnn, c);
+  if (!UsesImages(config.kind)) return backbone;
+  if (config.backbone != "small") {
+    backbone = internal::LoadTorchScriptBackbone(config);
+  } else if (config.backbone_training == "frozen") {
+    const fs::path backbone_path = options.out_dir / "backbone.pt";
+    internal::SmallCnn cnn(config.small_channels, config.image_size);
+    if (resuming && fs::exists(backbone_path)) {
+      torch::load(cnn, backbone_path.string());
     } else {
-      dims.scratch_backbone = true;
+      // Pre-training: the hand network with a trainable small CNN, end to end, on `train` only.
+      NetworkConfig pre = config;
+      pre.kind = NetworkKind::kHand;
+      pre.epochs = config.pretrain_epochs;
+      internal::NetDims pre_dims{dims->classes, 0, 0, true};
+      torch::manual_seed(options.seed ^ 0x9E3779B97F4A7C15ull);
+      GraspNet pre_net(pre, pre_dims);
+      auto pre_opt = MakeOptimizer(pre_net, pre);
+      const auto pre_in = internal::BuildInputs(pre, train, {}, nullptr, {}, nullptr);
+      LoopHooks hooks;
+      hooks.order_stream = 1u << 20;
+      hooks.label = "backbone pre-training";
+      hooks.show_progress = options.show_progress;
+      RunEpochs(pre_net, pre_opt, pre, pre.epochs, pre_in, options.seed, {}, 0, hooks, batches_run);
+      cnn = pre_net->backbone;
+      internal::SaveAtomic(backbone_path, [&](const std::string& p) { torch::save(cnn, p); });
     }
-    if (backbone) dims.image_features = 2 * backbone->dims;
+    backbone = internal::SmallBackbone(cnn, config);
+  } else {
+    dims->scratch_backbone = true;
   }
+  if (backbone) dims->image_features = 2 * backbone->dims;
+  return backbone;
+}
 
+struct TrainingInputs {
+  Inputs train;
+  std::optional<Inputs> val;  // when validation samples were given
   FeatureCacheStats cache_stats;
-  const Inputs train_in = internal::BuildInputs(c, train, norm, backbone ? &*backbone : nullptr, cache, &cache_stats);
+};
+
+// The network inputs of the training and validation samples; frozen backbone features come
+// from (and go to) the feature cache.
+TrainingInputs BuildTrainingInputs(const NetworkConfig& config, const io::GraspSamples& train,
+                                   const io::GraspSamples* val, const internal::InputNorm& norm,
+                                   const std::optional<internal::Backbone>& backbone, const fs::path& cache) {
+  FeatureCacheStats cache_stats;
+  Inputs train_in = internal::BuildInputs(config, train, norm, backbone ? &*backbone : nullptr, cache, &cache_stats);
   std::optional<Inputs> val_in;
   if (val != nullptr && val->size() > 0)
-    val_in = internal::BuildInputs(c, *val, norm, backbone ? &*backbone : nullptr, cache, nullptr);
+    val_in = internal::BuildInputs(config, *val, norm, backbone ? &*backbone : nullptr, cache, nullptr);
   if (backbone)
     LogInfo("backbone features: {} cached, {} computed ({} dims per frame)", cache_stats.hits, cache_stats.misses,
             cache_stats.feature_dims);
+  return {std::move(train_in), std::move(val_in), cache_stats};
+}
 
-  torch::manual_seed(o.seed);
-  GraspNet net(c, dims);
-  auto opt = MakeOptimizer(net, c);
+// The run's files: best/last weights, the resume files train_state.json names, model.json,
+// config and log. Holds the run's step, best loss and history between epochs.
+class Checkpoints {
+ public:
+  Checkpoints(const TrainOptions& options, const io::GraspSamples& train, GraspNet& net, torch::optim::SGD& opt,
+              internal::ModelMeta meta, TrainResult* result)
+      : options_(options), train_(train), net_(net), opt_(opt), meta_(std::move(meta)), result_(*result),
+        state_path_(options.out_dir / "train_state.json") {}
 
+  std::int64_t step() const { return step_; }
+  void set_step(std::int64_t step) { step_ = step; }
+
+  // Continues from `saved_state`: history, best epoch, step, weights and optimiser; returns
+  // where the interrupted run stopped.
+  EpochState Restore(const nlohmann::json& saved_state) {
+    EpochState start;
+    for (const auto& m : saved_state.at("history")) result_.history.push_back(MetricsFromJson(m));
+    result_.best_epoch = saved_state.at("best_epoch").get<int>();
+    best_loss_ = saved_state.at("best_loss").is_null() ? best_loss_ : saved_state.at("best_loss").get<double>();
+    step_ = saved_state.at("step").get<std::int64_t>();
+    current_files_ = saved_state.at("resume_files").get<std::string>();
+    const auto& partial = saved_state.at("partial");
+    if (!partial.is_null()) {
+      start.epoch = partial.at("epoch").get<int>();
+      start.batch = partial.at("batch").get<std::int64_t>();
+      start.loss_sum = partial.at("loss_sum").get<double>();
+      start.correct = partial.at("correct").get<std::int64_t>();
+      start.count = partial.at("count").get<std::int64_t>();
+      start.seconds = partial.at("seconds").get<double>();
+    } else {
+      start.epoch = saved_state.at("epochs_done").get<int>();
+    }
+    const fs::path& out_dir = options_.out_dir;
+    try {
+      torch::load(net_, (out_dir / (current_files_ + ".pt")).string());
+      torch::load(opt_, (out_dir / (current_files_ + "-optim.pt")).string());
+    } catch (const c10::Error& e) {
+      throw InputError::At((out_dir / (current_files_ + ".pt")).string(), "", "the checkpoint named in train_state.json",
+                           std::string(e.what_without_backtrace()).substr(0, 200));
+    }
+    LogInfo("resuming {} at epoch {} batch {} (step {})", out_dir.string(), start.epoch + 1, start.batch, step_);
+    return start;
+  }
+
+  // After a finished epoch: best/last weights and resume files (timed into `metrics`), then
+  // the epoch joins the history on disk. `score`: the loss that picks the best epoch.
+  void SaveEpoch(EpochMetrics* metrics, double score) {
+    using Clock = std::chrono::steady_clock;
+    const auto t_save = Clock::now();
+    if (score < best_loss_) {
+      best_loss_ = score;
+      result_.best_epoch = metrics->epoch;
+      internal::SaveAtomic(options_.out_dir / "best.pt", [&](const std::string& p) { torch::save(net_, p); });
+    }
+    internal::SaveAtomic(options_.out_dir / "last.pt", [&](const std::string& p) { torch::save(net_, p); });
+    const auto files = fmt::format("resume-e{}", metrics->epoch);
+    SaveResume(files);
+    metrics->checkpoint_seconds = std::chrono::duration<double>(Clock::now() - t_save).count();
+    result_.history.push_back(*metrics);
+    WriteMeta();
+    WriteState(files, nullptr, metrics->epoch);
+  }
+
+  // Mid-epoch interrupt: resume files and the partial epoch's state.
+  void SaveInterrupted(const EpochState& s) {
+    const auto files = fmt::format("resume-e{}-b{}", s.epoch + 1, s.batch);
+    SaveResume(files);
+    WriteState(files,
+               {{"epoch", s.epoch}, {"batch", s.batch}, {"loss_sum", s.loss_sum}, {"correct", s.correct},
+                {"count", s.count}, {"seconds", s.seconds}},
+               static_cast<int>(result_.history.size()));
+    LogInfo("interrupted in epoch {} after batch {}: saved; rerun with --resume to continue", s.epoch + 1, s.batch);
+  }
+
+  void WriteMeta() {
+    meta_.extra["best_epoch"] = result_.best_epoch;
+    meta_.extra["epochs_done"] = static_cast<int>(result_.history.size());
+    meta_.extra["provenance"] = options_.provenance.ToJson();
+    const fs::path& out_dir = options_.out_dir;
+    WriteFileAtomic(out_dir / "model.json", internal::MetaToJson(meta_).dump(2));
+    WriteFileAtomic(out_dir / "config.toml", ToToml(options_.config));
+    WriteFileAtomic(out_dir / "class_names.txt", [&] {
+      std::string t;
+      for (const auto& n : train_.class_names) t += n + "\n";
+      return t;
+    }());
+    WriteFileAtomic(out_dir / "log.csv", CsvLog(result_.history));
+  }
+
+ private:
+  void WriteState(const std::string& files, const nlohmann::json& partial, int epochs_done) {
+    nlohmann::json s;
+    s["config_toml"] = ToToml(options_.config);
+    s["seed"] = options_.seed;
+    s["step"] = step_;
+    s["epochs_done"] = epochs_done;
+    s["best_epoch"] = result_.best_epoch;
+    s["best_loss"] = std::isfinite(best_loss_) ? nlohmann::json(best_loss_) : nlohmann::json(nullptr);
+    s["resume_files"] = files;
+    s["partial"] = partial;
+    s["history"] = nlohmann::json::array();
+    for (const auto& m : result_.history) s["history"].push_back(ToJson(m));
+    WriteFileAtomic(state_path_, s.dump(2));
+    // Older resume files are removed only once the state no longer names them.
+    if (!current_files_.empty() && current_files_ != files) {
+      fs::remove(options_.out_dir / (current_files_ + ".pt"));
+      fs::remove(options_.out_dir / (current_files_ + "-optim.pt"));
+    }
+    current_files_ = files;
+  }
+  void SaveResume(const std::string& files) {
+    internal::SaveAtomic(options_.out_dir / (files + ".pt"), [&](const std::string& p) { torch::save(net_, p); });
+    internal::SaveAtomic(options_.out_dir / (files + "-optim.pt"), [&](const std::string& p) { torch::save(opt_, p); });
+  }
+
+  const TrainOptions& options_;
+  const io::GraspSamples& train_;
+  GraspNet& net_;
+  torch::optim::SGD& opt_;
+  internal::ModelMeta meta_;
+  TrainResult& result_;
+  fs::path state_path_;
+  std::int64_t step_ = 0;
+  double best_loss_ = std::numeric_limits<double>::infinity();
+  std::string current_files_;  // resume files named in train_state.json
+};
+
+}  // namespace
+
+TrainResult TrainNetwork(const TrainOptions& options, const io::GraspSamples& train, const io::GraspSamples* val) {
+  const NetworkConfig& config = options.config;
+  ValidateConfig(config);
+  CheckData(config, train, val);
+  if (options.out_dir.empty()) throw UsageError("TrainNetwork: no output folder (--out)");
+  fs::create_directories(options.out_dir);
+  torch::set_num_threads(std::max(1, options.threads));
+  const fs::path cache = options.feature_cache.empty() ? options.out_dir / "features.h5" : options.feature_cache;
+  const std::optional<nlohmann::json> saved_state = LoadResumeState(options, options.out_dir / "train_state.json");
+  const bool resuming = saved_state.has_value();
+
+  std::int64_t batches_run = 0;
+  internal::InputNorm norm = internal::FitNorm(config.kind, internal::SequenceChannels(config.kind, train), train);
+  internal::NetDims dims;
+  dims.classes = train.num_classes();
+  dims.sequence = UsesSequence(config.kind) ? static_cast<std::int64_t>(norm.mean.size()) : 0;
+  const std::optional<internal::Backbone> backbone = PrepareBackbone(options, train, resuming, &dims, &batches_run);
+  const TrainingInputs inputs = BuildTrainingInputs(config, train, val, norm, backbone, cache);
+
+  torch::manual_seed(options.seed);
+  GraspNet net(config, dims);
+  auto opt = MakeOptimizer(net, config);
   internal::ModelMeta meta;
-  meta.config = c;
+  meta.config = config;
   meta.class_names = train.class_names;
   meta.dims = dims;
   meta.norm = norm;
   if (backbone) {
     meta.backbone_id = backbone->id;
     meta.backbone_weights_sha256 = backbone->weights_sha256;
-    meta.feature_key = cache_stats.key;
+    meta.feature_key = inputs.cache_stats.key;
   }
 
   TrainResult result;
-  result.model_dir = o.out_dir;
+  result.model_dir = options.out_dir;
   result.resumed = resuming;
-  result.feature_cache = cache_stats;
+  result.feature_cache = inputs.cache_stats;
+  Checkpoints checkpoints(options, train, net, opt, std::move(meta), &result);
   EpochState start;
-  std::int64_t step = 0;
-  double best_loss = std::numeric_limits<double>::infinity();
-  std::string current_files;  // resume files named in train_state.json
-  if (resuming) {
-    for (const auto& m : saved_state.at("history")) result.history.push_back(MetricsFromJson(m));
-    result.best_epoch = saved_state.at("best_epoch").get<int>();
-    best_loss = saved_state.at("best_loss").is_null() ? best_loss : saved_state.at("best_loss").get<double>();
-    step = saved_state.at("step").get<std::int64_t>();
-    current_files = saved_state.at("resume_files").get<std::string>();
-    const auto& p = saved_state.at("partial");
-    if (!p.is_null()) {
-      start.epoch = p.at("epoch").get<int>();
-      start.batch = p.at("batch").get<std::int64_t>();
-      start.loss_sum = p.at("loss_sum").get<double>();
-      start.correct = p.at("correct").get<std::int64_t>();
-      start.count = p.at("count").get<std::int64_t>();
-      start.seconds = p.at("seconds").get<double>();
-    } else {
-      start.epoch = saved_state.at("epochs_done").get<int>();
-    }
-    try {
-      torch::load(net, (o.out_dir / (current_files + ".pt")).string());
-      torch::load(opt, (o.out_dir / (current_files + "-optim.pt")).string());
-    } catch (const c10::Error& e) {
-      throw InputError::At((o.out_dir / (current_files + ".pt")).string(), "", "the checkpoint named in train_state.json",
-                           std::string(e.what_without_backtrace()).substr(0, 200));
-    }
-    LogInfo("resuming {} at epoch {} batch {} (step {})", o.out_dir.string(), start.epoch + 1, start.batch, step);
-  }
+  if (resuming) start = checkpoints.Restore(*saved_state);
 
-  const auto write_state = [&](const std::string& files, const nlohmann::json& partial, int epochs_done) {
-    nlohmann::json s;
-    s["config_toml"] = ToToml(c);
-    s["seed"] = o.seed;
-    s["step"] = step;
-    s["epochs_done"] = epochs_done;
-    s["best_epoch"] = result.best_epoch;
-    s["best_loss"] = std::isfinite(best_loss) ? nlohmann::json(best_loss) : nlohmann::json(nullptr);
-    s["resume_files"] = files;
-    s["partial"] = partial;
-    s["history"] = nlohmann::json::array();
-    for (const auto& m : result.history) s["history"].push_back(ToJson(m));
-    WriteFileAtomic(state_path, s.dump(2));
-    // Older resume files are removed only once the state no longer names them.
-    if (!current_files.empty() && current_files != files) {
-      fs::remove(o.out_dir / (current_files + ".pt"));
-      fs::remove(o.out_dir / (current_files + "-optim.pt"));
-    }
-    current_files = files;
-  };
-  const auto save_resume = [&](const std::string& files) {
-    internal::SaveAtomic(o.out_dir / (files + ".pt"), [&](const std::string& p) { torch::save(net, p); });
-    internal::SaveAtomic(o.out_dir / (files + "-optim.pt"), [&](const std::string& p) { torch::save(opt, p); });
-  };
-  const auto write_meta = [&]() {
-    meta.extra["best_epoch"] = result.best_epoch;
-    meta.extra["epochs_done"] = static_cast<int>(result.history.size());
-    meta.extra["provenance"] = o.provenance.ToJson();
-    WriteFileAtomic(o.out_dir / "model.json", internal::MetaToJson(meta).dump(2));
-    WriteFileAtomic(o.out_dir / "config.toml", ToToml(c));
-    WriteFileAtomic(o.out_dir / "class_names.txt", [&] {
-      std::string t;
-      for (const auto& n : train.class_names) t += n + "\n";
-      return t;
-    }());
-    WriteFileAtomic(o.out_dir / "log.csv", CsvLog(result.history));
-  };
-
-  const auto weights = ClassWeights(c, dims.classes);
+  const auto weights = ClassWeights(config, dims.classes);
   LoopHooks hooks;
-  hooks.interrupt_after_batches = o.interrupt_after_batches;
-  hooks.show_progress = o.show_progress;
+  hooks.interrupt_after_batches = options.interrupt_after_batches;
+  hooks.show_progress = options.show_progress;
   hooks.on_epoch = [&](const EpochMetrics& m_in, std::int64_t step_now) {
-    step = step_now;
+    checkpoints.set_step(step_now);
     EpochMetrics m = m_in;
     using Clock = std::chrono::steady_clock;
-    const auto since = [](Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); };
-    if (val_in) {
+    if (inputs.val) {
       const auto t0 = Clock::now();
-      const auto v = Validate(net, *val_in, c, *val, weights);
+      const auto v = Validate(net, *inputs.val, config, *val, weights);
       m.val_loss = v.loss;
       m.val_error = v.rates.error;
       m.val_grasp_error = v.rates.grasp_error;
-      m.validation_seconds = since(t0);
+      m.validation_seconds = std::chrono::duration<double>(Clock::now() - t0).count();
     }
-    const auto t_save = Clock::now();
-    const double score = val_in ? m.val_loss : m.train_loss;
-    if (score < best_loss) {
-      best_loss = score;
-      result.best_epoch = m.epoch;
-      internal::SaveAtomic(o.out_dir / "best.pt", [&](const std::string& p) { torch::save(net, p); });
-    }
-    internal::SaveAtomic(o.out_dir / "last.pt", [&](const std::string& p) { torch::save(net, p); });
-    const auto files = fmt::format("resume-e{}", m.epoch);
-    save_resume(files);
-    m.checkpoint_seconds = since(t_save);
-    result.history.push_back(m);
-    write_meta();
-    write_state(files, nullptr, m.epoch);
-    const double eta = (m.seconds + (val_in ? m.validation_seconds : 0.0) + m.checkpoint_seconds) * (c.epochs - m.epoch);
-    LogInfo("epoch {}/{}: loss {:.4f} acc {:.3f}{} | {:.0f} samples/s, ETA {:.0f} s", m.epoch, c.epochs, m.train_loss,
-            m.train_accuracy,
-            val_in ? fmt::format(" | val loss {:.4f} error {:.3f} grasp error {:.3f}", m.val_loss, m.val_error,
-                                 m.val_grasp_error)
-                   : std::string(),
+    checkpoints.SaveEpoch(&m, inputs.val ? m.val_loss : m.train_loss);
+    const double eta =
+        (m.seconds + (inputs.val ? m.validation_seconds : 0.0) + m.checkpoint_seconds) * (config.epochs - m.epoch);
+    LogInfo("epoch {}/{}: loss {:.4f} acc {:.3f}{} | {:.0f} samples/s, ETA {:.0f} s", m.epoch, config.epochs,
+            m.train_loss, m.train_accuracy,
+            inputs.val ? fmt::format(" | val loss {:.4f} error {:.3f} grasp error {:.3f}", m.val_loss, m.val_error,
+                                     m.val_grasp_error)
+                       : std::string(),
             m.samples_per_s, eta);
     LogDebug("epoch {}: batches {:.2f} s, validation {:.2f} s, checkpoints {:.2f} s", m.epoch, m.seconds,
-             val_in ? m.validation_seconds : 0.0, m.checkpoint_seconds);
+             inputs.val ? m.validation_seconds : 0.0, m.checkpoint_seconds);
   };
   hooks.on_interrupt = [&](const EpochState& s, std::int64_t step_now) {
-    step = step_now;
-    const auto files = fmt::format("resume-e{}-b{}", s.epoch + 1, s.batch);
-    save_resume(files);
-    write_state(files,
-                {{"epoch", s.epoch}, {"batch", s.batch}, {"loss_sum", s.loss_sum}, {"correct", s.correct},
-                 {"count", s.count}, {"seconds", s.seconds}},
-                static_cast<int>(result.history.size()));
-    LogInfo("interrupted in epoch {} after batch {}: saved; rerun with --resume to continue", s.epoch + 1, s.batch);
+    checkpoints.set_step(step_now);
+    checkpoints.SaveInterrupted(s);
   };
-  RunEpochs(net, opt, c, c.epochs, train_in, o.seed, start, step, hooks, &batches_run);
+  RunEpochs(net, opt, config, config.epochs, inputs.train, options.seed, start, checkpoints.step(), hooks, &batches_run);
   if (result.history.empty()) throw Error("no epoch was run");
-  write_meta();
+  checkpoints.WriteMeta();
   return result;
 }
 
