@@ -228,325 +228,370 @@ json GraspResults(std::vector<FoldOutput> folds, const GraspReportOptions& o) {
   return r;
 }
 
-json WriteGraspReport(const std::vector<FoldOutput>& folds, const GraspReportOptions& o, const fs::path& dir) {
-  const json r = GraspResults(folds, o);
-  fs::create_directories(dir);
-  const std::vector<std::string> networks = r["networks"].get<std::vector<std::string>>();
-  const std::vector<std::string> classes = r["classes"].get<std::vector<std::string>>();
-  const json& res = r["results"];
-  std::vector<std::string> md;  // report.md paragraphs
-  auto add = [&](std::string s) { md.push_back(std::move(s)); };
-  std::vector<std::string> figures;
+namespace {
+
+// What every part of the report reads, and the figures it has written so far.
+struct ReportContext {
+  const json& results;      // GraspResults
+  const json& per_network;  // results["results"]
+  std::vector<std::string> networks, classes;
+  const GraspReportOptions& options;
+  fs::path dir;
+  std::vector<std::string> figures;  // stems, in the order written
+
   // Renders a figure unless --no-figures; returns the Markdown image link ("" when skipped).
-  auto figure = [&](const auto& fig, const std::string& stem) -> std::string {
-    if (!o.figures) return "";
+  template <typename Figure>
+  std::string AddFigure(const Figure& fig, const std::string& stem) {
+    if (!options.figures) return "";
     report::WriteFigure(fig, dir, stem);
     figures.push_back(stem);
     return fmt::format("![{}]({}.png)\n", fig.title, stem);
-  };
+  }
+};
 
-  add("# " + o.title);
-  add(fmt::format("{} frames ({} grasp frames, {} grasp instances) in {} folds (one per held-out {}), {} classes ({}). "
-                  "A frame's prediction is the class of highest likelihood. Chance error (uniform guess) = 1 − 1/{} = {}.",
-                  r["frames"].get<std::int64_t>(), r["grasp_frames"].get<std::int64_t>(), r["grasp_instances"].get<std::int64_t>(),
-                  r["folds"].size(), o.group_kind == "Fold" ? "fold" : fmt::format("{}", o.group_kind), classes.size(),
-                  json(classes).dump(), classes.size(), F3(r["chance_error"].get<double>())));
+std::string Overview(const ReportContext& ctx) {
+  const json& r = ctx.results;
+  const auto& classes = ctx.classes;
+  return fmt::format("{} frames ({} grasp frames, {} grasp instances) in {} folds (one per held-out {}), {} classes ({}). "
+                     "A frame's prediction is the class of highest likelihood. Chance error (uniform guess) = 1 − 1/{} = {}.",
+                     r["frames"].get<std::int64_t>(), r["grasp_frames"].get<std::int64_t>(), r["grasp_instances"].get<std::int64_t>(),
+                     r["folds"].size(), ctx.options.group_kind == "Fold" ? "fold" : fmt::format("{}", ctx.options.group_kind),
+                     classes.size(), json(classes).dump(), classes.size(), F3(r["chance_error"].get<double>()));
+}
 
-  // Table 6.2-style errors.
+// Table 6.2-style errors: per held-out group and the mean over groups.
+std::string ErrorTableSection(const ReportContext& ctx) {
+  const GraspReportOptions& o = ctx.options;
   report::Table table;
   table.caption = o.title + ": prediction error per held-out group (best per row in bold)";
   table.label = "tab:grasp-errors";
   table.header = {"Group", "Metric"};
-  for (const auto& n : networks) table.header.push_back(NetworkDisplayName(n));
-  for (const auto& f : r["folds"]) {
+  for (const auto& n : ctx.networks) table.header.push_back(NetworkDisplayName(n));
+  for (const auto& f : ctx.results["folds"]) {
     for (const char* metric : {"error", "grasp_error"}) {
       std::vector<std::string> row = {std::string(metric) == "error" ? o.group_kind + " " + f["name"].get<std::string>() : "",
                                       std::string(metric) == "error" ? "Error" : "Grasp Error"};
-      for (const auto& n : networks) row.push_back(F3(Get(f["networks"][n][metric])));
+      for (const auto& n : ctx.networks) row.push_back(F3(Get(f["networks"][n][metric])));
       table.AddRow(row);
     }
   }
   for (const char* metric : {"mean_error", "mean_grasp_error"}) {
     std::vector<std::string> row = {std::string(metric) == "mean_error" ? "Mean" : "", std::string(metric) == "mean_error" ? "Error" : "Grasp Error"};
-    for (const auto& n : networks) row.push_back(F3(Get(res[n][metric])));
+    for (const auto& n : ctx.networks) row.push_back(F3(Get(ctx.per_network[n][metric])));
     table.AddRow(row);
   }
   table.BoldBestPerRow(2, true);
-  report::WriteTable(table, dir, "table-errors");
-  add("## Error and grasp error\n\nError = fraction of all frames predicted wrongly; grasp error = the same over the frames "
-      "labelled as a grasp. Mean = mean over the folds (as in the thesis).\n\n" + table.ToMarkdown());
+  report::WriteTable(table, ctx.dir, "table-errors");
+  return "## Error and grasp error\n\nError = fraction of all frames predicted wrongly; grasp error = the same over the frames "
+         "labelled as a grasp. Mean = mean over the folds (as in the thesis).\n\n" + table.ToMarkdown();
+}
 
-  // Thesis comparison.
+// Ours beside the thesis table: per group where the group counts match, else the means only.
+std::string ThesisComparisonSection(const ReportContext& ctx) {
+  const json& r = ctx.results;
+  const GraspReportOptions& o = ctx.options;
+  const json& thesis_results = r["thesis"];
+  report::Table table;
+  table.caption = fmt::format("Ours against thesis Table {} ({}); difference = ours − thesis", thesis_results["id"].get<std::string>(),
+                              thesis_results["caption"].get<std::string>());
+  table.label = "tab:grasp-thesis";
+  table.header = {"Row", "Metric"};
+  std::vector<std::string> compared_networks;
+  for (const auto& n : ctx.networks)
+    if (thesis_results["networks"].contains(n)) compared_networks.push_back(n);
+  for (const auto& n : compared_networks)
+    for (const char* what : {"ours", "thesis", "diff"}) table.header.push_back(NetworkDisplayName(n) + " " + what);
+  const bool by_group = thesis_results["groups_match"].get<bool>();
+  std::vector<std::pair<std::string, int>> rows;  // label, fold index (-1 = mean)
+  if (by_group)
+    for (std::size_t g = 0; g < r["folds"].size(); ++g) rows.push_back({o.group_kind + " " + r["folds"][g]["name"].get<std::string>() + fmt::format(" / thesis {} {}", o.group_kind, g + 1), static_cast<int>(g)});
+  rows.push_back({"Mean", -1});
+  for (const auto& [label, g] : rows) {
+    for (const char* metric : {"error", "grasp_error"}) {
+      std::vector<std::string> row = {std::string(metric) == "error" ? label : "", std::string(metric) == "error" ? "Error" : "Grasp Error"};
+      for (const auto& n : compared_networks) {
+        double ours, thesis;
+        if (g < 0) {
+          ours = Get(ctx.per_network[n][std::string("mean_") + metric]);
+          thesis = thesis_results["networks"][n][std::string("mean_") + metric].get<double>();
+        } else {
+          ours = Get(r["folds"][static_cast<std::size_t>(g)]["networks"][n][metric]);
+          thesis = thesis_results["networks"][n][std::string("group_") + metric][static_cast<std::size_t>(g)].get<double>();
+        }
+        row.push_back(F3(ours));
+        row.push_back(F3(thesis));
+        row.push_back((ours - thesis >= 0 ? "+" : "") + F3(ours - thesis));
+      }
+      table.AddRow(row);
+    }
+  }
+  report::WriteTable(table, ctx.dir, "table-thesis-comparison");
+  return "## Beside the thesis\n\n" + std::string(by_group ? "Groups are matched by position (our i-th fold against the thesis's i-th row); our data are simulated, so only the pattern across networks is comparable, not the individual subjects or objects.\n\n"
+                                                           : "The thesis has a different number of groups, so only the Mean rows are compared.\n\n") +
+         table.ToMarkdown();
+}
+
+std::string TTestSection(const ReportContext& ctx) {
+  std::string section = "## Paired t-test on the likelihood of the true class\n\nPer frame, the likelihood the network gives the true class; paired over all test frames (thesis §6.6: combined better than hand image, p < 0.001).\n\n| a | b | frames | mean(a − b) | t | p (two-sided) |\n|---|---|---|---|---|---|\n";
+  for (const auto& t : ctx.results["ttests"])
+    section += fmt::format("| {} | {} | {} | {:.4f} | {:.3f} | {:.3g} |\n", NetworkDisplayName(t["a"]), NetworkDisplayName(t["b"]), t["frames"].get<std::int64_t>(),
+                           Get(t["mean_difference"]), Get(t["t"]), Get(t["p_two_sided"]));
+  return section;
+}
+
+// Fig. 6.15: one heatmap per network.
+std::string ConfusionSection(ReportContext& ctx) {
+  const auto& classes = ctx.classes;
+  std::string section = "## Normalised confusion matrices (Fig. 6.15)\n\nRows = true class, columns = predicted class; each row sums to 1.\n\n";
+  for (const auto& n : ctx.networks) {
+    report::HeatmapFigure h;
+    h.title = "Normalised confusion: " + NetworkDisplayName(n);
+    h.x_label = "predicted";
+    h.y_label = "true";
+    h.x_tick_labels = classes;
+    h.y_tick_labels = classes;
+    h.annotate = classes.size() <= 12;
+    h.z_min = 0;
+    h.z_max = 1;
+    for (const auto& row : ctx.per_network[n]["confusion_normalized"]) {
+      std::vector<double> v;
+      for (const auto& x : row) v.push_back(Get(x));
+      h.values.push_back(v);
+    }
+    section += ctx.AddFigure(h, "confusion-" + n);
+  }
+  return section;
+}
+
+// Fig. 6.16 / 8.3 area plots: the stacked mean likelihood over normalised grasp time.
+std::string AreaSection(ReportContext& ctx) {
+  const GraspReportOptions& o = ctx.options;
+  const auto& classes = ctx.classes;
+  std::string section = fmt::format("## Likelihood over normalised grasp time (Fig. {})\n\nEvery instance of the grasp resampled to {} steps {}; the mean likelihood of each class stacked.\n\n",
+                                    o.area_to_touch ? "8.3" : "6.16", o.steps, o.area_to_touch ? "from its begin to its touching point" : "from its begin to its end");
+  for (const auto& n : ctx.networks) {
+    for (const auto& a : ctx.per_network[n]["area"]) {
+      const int c = a["class"].get<int>();
+      if (a["instances"].get<std::int64_t>() == 0) continue;
+      report::LineFigure fig;
+      fig.title = fmt::format("{}: mean likelihood during {} ({} instances)", NetworkDisplayName(n), classes[static_cast<std::size_t>(c)], a["instances"].get<std::int64_t>());
+      fig.x_label = o.area_to_touch ? "normalised time step (last = touching point)" : "normalised time step";
+      fig.y_label = "likelihood (stacked)";
+      fig.y_min = 0;
+      fig.y_max = 1.0001;
+      fig.x_min = 0;  // the steps exactly, no empty strip after the last one
+      fig.x_max = std::max(1, o.steps - 1);
+      const json& m = a["mean_likelihood"];
+      std::vector<double> cum(m.size(), 0.0);
+      std::vector<report::Series> layers;
+      for (std::size_t cls = 0; cls < classes.size(); ++cls) {
+        report::Series ser;
+        ser.name = classes[cls];
+        ser.style = "filledcurves x1";
+        ser.line_width = 1;
+        for (std::size_t k = 0; k < m.size(); ++k) {
+          cum[k] += Get(m[k][cls]);
+          ser.x.push_back(static_cast<double>(k));
+          ser.y.push_back(cum[k]);
+        }
+        layers.push_back(ser);
+      }
+      // Highest cumulative layer first, so each lower layer is drawn over it.
+      fig.series.assign(layers.rbegin(), layers.rend());
+      section += ctx.AddFigure(fig, fmt::format("area-{}-class{}", n, c));
+    }
+  }
+  return section;
+}
+
+// Fig. 6.17 (accuracy over normalised time) and Fig. 6.18 (before the touching point) with the
+// times the accuracy stays above each threshold. `*any_touch`: some grasp has a touching point.
+std::string AccuracyOverTimeSection(ReportContext& ctx, bool* any_touch) {
+  const json& r = ctx.results;
+  const GraspReportOptions& o = ctx.options;
+  const json& res = ctx.per_network;
+  report::LineFigure fig;
+  fig.title = "Accuracy during grasps (normalised time)";
+  fig.x_label = "normalised time step";
+  fig.y_label = "accuracy";
+  fig.y_min = 0;
+  fig.y_max = 1;
+  for (const auto& n : ctx.networks) {
+    report::Series ser;
+    ser.name = NetworkDisplayName(n);
+    for (const auto& x : res[n]["accuracy_normalised_time"]["x"]) ser.x.push_back(Get(x));
+    for (const auto& y : res[n]["accuracy_normalised_time"]["accuracy"]) ser.y.push_back(Get(y));
+    fig.series.push_back(ser);
+  }
+  const std::string normalised_link = ctx.AddFigure(fig, "accuracy-normalised-time");
+
+  report::LineFigure before;
+  before.title = fmt::format("Accuracy before the touching point (last {:.0f} ms)", o.before_touch_s * 1000);
+  before.x_label = "time to the touching point (ms)";
+  before.y_label = "accuracy";
+  before.y_min = 0;
+  before.y_max = 1;
+  before.vertical_lines = {0.0};
+  bool any = false;
+  for (const auto& n : ctx.networks) {
+    report::Series ser;
+    ser.name = NetworkDisplayName(n);
+    ser.style = "linespoints";
+    const json& c = res[n]["accuracy_before_touch"];
+    for (std::size_t k = 0; k < c["x"].size(); ++k) {
+      ser.x.push_back(Get(c["x"][k]) * 1000);
+      ser.y.push_back(Get(c["accuracy"][k]));
+      any = any || c["count"][k].get<std::int64_t>() > 0;
+    }
+    before.series.push_back(ser);
+  }
+  *any_touch = any;
+  std::string section = "## Accuracy over time (Fig. 6.17, 6.18)\n\n" + normalised_link;
+  if (!any) {
+    section += "\nNo grasp in these data has a known touching point, so Fig. 6.18 and the touch accuracy are not computed.\n";
+    return section;
+  }
+  section += ctx.AddFigure(before, "accuracy-before-touch") + "\n";
+  section += "Time before the touching point from which the accuracy stays at or above the threshold up to the touching point:\n\n| network |";
+  for (double t : o.thresholds) section += fmt::format(" ≥ {:.1f} (ms) |", t);
+  section += "\n|---|";
+  for (std::size_t k = 0; k < o.thresholds.size(); ++k) section += "---|";
+  section += "\n";
+  for (const auto& n : ctx.networks) {
+    section += "| " + NetworkDisplayName(n) + " |";
+    for (double t : o.thresholds) {
+      const double v = Get(res[n]["accuracy_stays_above_before_touch_s"][fmt::format("{:.2f}", t)]);
+      section += std::isfinite(v) ? fmt::format(" {:.0f} |", v * 1000) : " never |";
+    }
+    section += "\n";
+  }
+  if (r.contains("thesis") && r["thesis"].contains("crossings_ms")) {
+    section += "\nThesis (§6.6, Fig. 6.18, controlled experiment):";
+    for (const auto& c : r["thesis"]["crossings_ms"])
+      section += fmt::format(" {} passes {:.1f} at {:.0f} ms;", NetworkDisplayName(c["network"]), c["threshold"].get<double>(), c["before_touch_ms"].get<double>());
+    section += "\n";
+  }
+  return section;
+}
+
+// Accuracy at the touching point (§8.2), overall and per subject.
+std::string TouchAccuracySection(const ReportContext& ctx) {
+  const json& res = ctx.per_network;
+  report::Table touch;
+  touch.caption = "Prediction accuracy at the touching point (thesis §8.2: 0.876 in the VR user study)";
+  touch.label = "tab:grasp-touch";
+  touch.header = {"Subject"};
+  for (const auto& n : ctx.networks) touch.header.push_back(NetworkDisplayName(n));
+  const auto subjects = ctx.results["subjects"].get<std::vector<std::string>>();
+  for (std::size_t subject = 0; subject < subjects.size(); ++subject) {
+    std::vector<std::string> row = {subjects[subject]};
+    bool has_instances = false;
+    for (const auto& n : ctx.networks) {
+      row.push_back(F3(Get(res[n]["touch_accuracy"]["per_subject"][subject])));
+      has_instances = has_instances || res[n]["touch_accuracy"]["per_subject_instances"][subject].get<std::int64_t>() > 0;
+    }
+    if (has_instances) touch.AddRow(row);
+  }
+  std::vector<std::string> all_row = {"All"};
+  for (const auto& n : ctx.networks) all_row.push_back(F3(Get(res[n]["touch_accuracy"]["accuracy"])));
+  touch.AddRow(all_row);
+  touch.BoldBestPerRow(1, false);
+  report::WriteTable(touch, ctx.dir, "table-touch");
+  return "## Accuracy at the touching point (§8.2)\n\n" + touch.ToMarkdown();
+}
+
+// A short reading, generated from the numbers above.
+std::string ReadingSection(const ReportContext& ctx) {
+  const json& r = ctx.results;
+  const json& res = ctx.per_network;
+  const auto& networks = ctx.networks;
+  std::string section = "## Reading\n\n";
+  auto mean_of = [&](const std::string& n, const char* m) { return Get(res[n][m]); };
+  std::string best_error, best_grasp_error;
+  for (const auto& n : networks) {
+    if (best_error.empty() || mean_of(n, "mean_error") < mean_of(best_error, "mean_error")) best_error = n;
+    if (best_grasp_error.empty() || mean_of(n, "mean_grasp_error") < mean_of(best_grasp_error, "mean_grasp_error")) best_grasp_error = n;
+  }
+  section += fmt::format("- Lowest mean error: {} ({}); lowest mean grasp error: {} ({}).\n", NetworkDisplayName(best_error),
+                         F3(mean_of(best_error, "mean_error")), NetworkDisplayName(best_grasp_error),
+                         F3(mean_of(best_grasp_error, "mean_grasp_error")));
+  const double chance = r["chance_error"].get<double>();
+  for (const auto& n : networks)
+    section += fmt::format("- {}: mean error {} {} chance ({}).\n", NetworkDisplayName(n), F3(mean_of(n, "mean_error")),
+                           mean_of(n, "mean_error") < chance ? "below" : "NOT below", F3(chance));
+  // A network that answers one class on every test frame has learnt nothing, however its
+  // error compares; say so before any comparison is read.
+  for (const auto& n : networks) {
+    const json& counts = res[n]["confusion_counts"];
+    std::vector<double> predicted(counts.size(), 0.0);
+    for (const auto& row : counts)
+      for (std::size_t c = 0; c < row.size() && c < predicted.size(); ++c) predicted[c] += row[c].get<double>();
+    const auto nonzero = std::count_if(predicted.begin(), predicted.end(), [](double v) { return v > 0; });
+    if (nonzero == 1) {
+      const auto c = static_cast<std::size_t>(std::find_if(predicted.begin(), predicted.end(), [](double v) { return v > 0; }) - predicted.begin());
+      section += fmt::format("- **DEGENERATE: {} answers {} on every test frame**; its figures and the comparisons with it below carry no information.\n",
+                             NetworkDisplayName(n), r["classes"][c].get<std::string>());
+    }
+  }
+  for (const auto& t : r["ttests"]) {
+    const double p = Get(t["p_two_sided"]), d = Get(t["mean_difference"]);
+    section += fmt::format("- {} vs {}: the true class gets {} likelihood on average (mean difference {:+.4f}, p = {:.3g}); the thesis found the combined network significantly better (p < 0.001): {}.\n",
+                           NetworkDisplayName(t["a"]), NetworkDisplayName(t["b"]), d > 0 ? "more" : "less", d, p,
+                           d > 0 && p < 0.001 ? "reproduced" : "not reproduced");
+  }
   if (r.contains("thesis")) {
     const json& t = r["thesis"];
-    report::Table cmp;
-    cmp.caption = fmt::format("Ours against thesis Table {} ({}); difference = ours − thesis", t["id"].get<std::string>(), t["caption"].get<std::string>());
-    cmp.label = "tab:grasp-thesis";
-    cmp.header = {"Row", "Metric"};
-    std::vector<std::string> cmp_nets;
+    for (const auto& n : networks) {
+      if (!t["networks"].contains(n)) continue;
+      section += fmt::format("- {}: mean error {} vs thesis {} (difference {:+.3f}); mean grasp error {} vs {} ({:+.3f}).\n", NetworkDisplayName(n),
+                             F3(mean_of(n, "mean_error")), F3(t["networks"][n]["mean_error"].get<double>()), Get(t["networks"][n]["ours_minus_thesis_mean_error"]),
+                             F3(mean_of(n, "mean_grasp_error")), F3(t["networks"][n]["mean_grasp_error"].get<double>()),
+                             Get(t["networks"][n]["ours_minus_thesis_mean_grasp_error"]));
+    }
+    // The thesis's ordering of the networks by mean error.
+    std::vector<std::string> ours_order, thesis_order;
     for (const auto& n : networks)
-      if (t["networks"].contains(n)) cmp_nets.push_back(n);
-    for (const auto& n : cmp_nets)
-      for (const char* what : {"ours", "thesis", "diff"}) cmp.header.push_back(NetworkDisplayName(n) + " " + what);
-    const bool by_group = t["groups_match"].get<bool>();
-    std::vector<std::pair<std::string, int>> rows;  // label, fold index (-1 = mean)
-    if (by_group)
-      for (std::size_t g = 0; g < r["folds"].size(); ++g) rows.push_back({o.group_kind + " " + r["folds"][g]["name"].get<std::string>() + fmt::format(" / thesis {} {}", o.group_kind, g + 1), static_cast<int>(g)});
-    rows.push_back({"Mean", -1});
-    for (const auto& [label, g] : rows) {
-      for (const char* metric : {"error", "grasp_error"}) {
-        std::vector<std::string> row = {std::string(metric) == "error" ? label : "", std::string(metric) == "error" ? "Error" : "Grasp Error"};
-        for (const auto& n : cmp_nets) {
-          double ours, thesis;
-          if (g < 0) {
-            ours = Get(res[n][std::string("mean_") + metric]);
-            thesis = t["networks"][n][std::string("mean_") + metric].get<double>();
-          } else {
-            ours = Get(r["folds"][static_cast<std::size_t>(g)]["networks"][n][metric]);
-            thesis = t["networks"][n][std::string("group_") + metric][static_cast<std::size_t>(g)].get<double>();
-          }
-          row.push_back(F3(ours));
-          row.push_back(F3(thesis));
-          row.push_back((ours - thesis >= 0 ? "+" : "") + F3(ours - thesis));
-        }
-        cmp.AddRow(row);
-      }
-    }
-    report::WriteTable(cmp, dir, "table-thesis-comparison");
-    add("## Beside the thesis\n\n" + std::string(by_group ? "Groups are matched by position (our i-th fold against the thesis's i-th row); our data are simulated, so only the pattern across networks is comparable, not the individual subjects or objects.\n\n"
-                                                          : "The thesis has a different number of groups, so only the Mean rows are compared.\n\n") +
-        cmp.ToMarkdown());
+      if (t["networks"].contains(n)) ours_order.push_back(n);
+    thesis_order = ours_order;
+    std::sort(ours_order.begin(), ours_order.end(), [&](const std::string& a, const std::string& b) { return mean_of(a, "mean_error") < mean_of(b, "mean_error"); });
+    std::sort(thesis_order.begin(), thesis_order.end(), [&](const std::string& a, const std::string& b) {
+      return t["networks"][a]["mean_error"].get<double>() < t["networks"][b]["mean_error"].get<double>();
+    });
+    if (ours_order.size() > 1)
+      section += fmt::format("- Ranking by mean error: ours {}, thesis {}: {}.\n", json(ours_order).dump(), json(thesis_order).dump(),
+                             ours_order == thesis_order ? "same order" : "different order");
   }
+  return section;
+}
 
-  // t-tests.
-  if (!r["ttests"].empty()) {
-    std::string s = "## Paired t-test on the likelihood of the true class\n\nPer frame, the likelihood the network gives the true class; paired over all test frames (thesis §6.6: combined better than hand image, p < 0.001).\n\n| a | b | frames | mean(a − b) | t | p (two-sided) |\n|---|---|---|---|---|---|\n";
-    for (const auto& t : r["ttests"])
-      s += fmt::format("| {} | {} | {} | {:.4f} | {:.3f} | {:.3g} |\n", NetworkDisplayName(t["a"]), NetworkDisplayName(t["b"]), t["frames"].get<std::int64_t>(),
-                       Get(t["mean_difference"]), Get(t["t"]), Get(t["p_two_sided"]));
-    add(s);
-  }
+}  // namespace
 
-  // Confusion matrices.
-  {
-    std::string s = "## Normalised confusion matrices (Fig. 6.15)\n\nRows = true class, columns = predicted class; each row sums to 1.\n\n";
-    for (const auto& n : networks) {
-      report::HeatmapFigure h;
-      h.title = "Normalised confusion: " + NetworkDisplayName(n);
-      h.x_label = "predicted";
-      h.y_label = "true";
-      h.x_tick_labels = classes;
-      h.y_tick_labels = classes;
-      h.annotate = classes.size() <= 12;
-      h.z_min = 0;
-      h.z_max = 1;
-      for (const auto& row : res[n]["confusion_normalized"]) {
-        std::vector<double> v;
-        for (const auto& x : row) v.push_back(Get(x));
-        h.values.push_back(v);
-      }
-      s += figure(h, "confusion-" + n);
-    }
-    add(s);
-  }
-
-  // Area plots: stacked mean likelihood over normalised time.
-  {
-    std::string s = fmt::format("## Likelihood over normalised grasp time (Fig. {})\n\nEvery instance of the grasp resampled to {} steps {}; the mean likelihood of each class stacked.\n\n",
-                                o.area_to_touch ? "8.3" : "6.16", o.steps, o.area_to_touch ? "from its begin to its touching point" : "from its begin to its end");
-    for (const auto& n : networks) {
-      for (const auto& a : res[n]["area"]) {
-        const int c = a["class"].get<int>();
-        if (a["instances"].get<std::int64_t>() == 0) continue;
-        report::LineFigure fig;
-        fig.title = fmt::format("{}: mean likelihood during {} ({} instances)", NetworkDisplayName(n), classes[static_cast<std::size_t>(c)], a["instances"].get<std::int64_t>());
-        fig.x_label = o.area_to_touch ? "normalised time step (last = touching point)" : "normalised time step";
-        fig.y_label = "likelihood (stacked)";
-        fig.y_min = 0;
-        fig.y_max = 1.0001;
-        fig.x_min = 0;  // the steps exactly, no empty strip after the last one
-        fig.x_max = std::max(1, o.steps - 1);
-        const json& m = a["mean_likelihood"];
-        std::vector<double> cum(m.size(), 0.0);
-        std::vector<report::Series> layers;
-        for (std::size_t cls = 0; cls < classes.size(); ++cls) {
-          report::Series ser;
-          ser.name = classes[cls];
-          ser.style = "filledcurves x1";
-          ser.line_width = 1;
-          for (std::size_t k = 0; k < m.size(); ++k) {
-            cum[k] += Get(m[k][cls]);
-            ser.x.push_back(static_cast<double>(k));
-            ser.y.push_back(cum[k]);
-          }
-          layers.push_back(ser);
-        }
-        // Highest cumulative layer first, so each lower layer is drawn over it.
-        fig.series.assign(layers.rbegin(), layers.rend());
-        s += figure(fig, fmt::format("area-{}-class{}", n, c));
-      }
-    }
-    add(s);
-  }
-
-  // Accuracy over normalised time and before the touching point.
-  {
-    report::LineFigure fig;
-    fig.title = "Accuracy during grasps (normalised time)";
-    fig.x_label = "normalised time step";
-    fig.y_label = "accuracy";
-    fig.y_min = 0;
-    fig.y_max = 1;
-    for (const auto& n : networks) {
-      report::Series ser;
-      ser.name = NetworkDisplayName(n);
-      for (const auto& x : res[n]["accuracy_normalised_time"]["x"]) ser.x.push_back(Get(x));
-      for (const auto& y : res[n]["accuracy_normalised_time"]["accuracy"]) ser.y.push_back(Get(y));
-      fig.series.push_back(ser);
-    }
-    const std::string normalised_link = figure(fig, "accuracy-normalised-time");
-
-    report::LineFigure before;
-    before.title = fmt::format("Accuracy before the touching point (last {:.0f} ms)", o.before_touch_s * 1000);
-    before.x_label = "time to the touching point (ms)";
-    before.y_label = "accuracy";
-    before.y_min = 0;
-    before.y_max = 1;
-    before.vertical_lines = {0.0};
-    bool any = false;
-    for (const auto& n : networks) {
-      report::Series ser;
-      ser.name = NetworkDisplayName(n);
-      ser.style = "linespoints";
-      const json& c = res[n]["accuracy_before_touch"];
-      for (std::size_t k = 0; k < c["x"].size(); ++k) {
-        ser.x.push_back(Get(c["x"][k]) * 1000);
-        ser.y.push_back(Get(c["accuracy"][k]));
-        any = any || c["count"][k].get<std::int64_t>() > 0;
-      }
-      before.series.push_back(ser);
-    }
-    std::string s = "## Accuracy over time (Fig. 6.17, 6.18)\n\n" + normalised_link;
-    if (any) {
-      s += figure(before, "accuracy-before-touch") + "\n";
-      s += "Time before the touching point from which the accuracy stays at or above the threshold up to the touching point:\n\n| network |";
-      for (double t : o.thresholds) s += fmt::format(" ≥ {:.1f} (ms) |", t);
-      s += "\n|---|";
-      for (std::size_t k = 0; k < o.thresholds.size(); ++k) s += "---|";
-      s += "\n";
-      for (const auto& n : networks) {
-        s += "| " + NetworkDisplayName(n) + " |";
-        for (double t : o.thresholds) {
-          const double v = Get(res[n]["accuracy_stays_above_before_touch_s"][fmt::format("{:.2f}", t)]);
-          s += std::isfinite(v) ? fmt::format(" {:.0f} |", v * 1000) : " never |";
-        }
-        s += "\n";
-      }
-      if (r.contains("thesis") && r["thesis"].contains("crossings_ms")) {
-        s += "\nThesis (§6.6, Fig. 6.18, controlled experiment):";
-        for (const auto& c : r["thesis"]["crossings_ms"])
-          s += fmt::format(" {} passes {:.1f} at {:.0f} ms;", NetworkDisplayName(c["network"]), c["threshold"].get<double>(), c["before_touch_ms"].get<double>());
-        s += "\n";
-      }
-    } else {
-      s += "\nNo grasp in these data has a known touching point, so Fig. 6.18 and the touch accuracy are not computed.\n";
-    }
-    add(s);
-
-    // Accuracy at the touching point (§8.2), overall and per subject.
-    if (any) {
-      report::Table touch;
-      touch.caption = "Prediction accuracy at the touching point (thesis §8.2: 0.876 in the VR user study)";
-      touch.label = "tab:grasp-touch";
-      touch.header = {"Subject"};
-      for (const auto& n : networks) touch.header.push_back(NetworkDisplayName(n));
-      const auto subjects = r["subjects"].get<std::vector<std::string>>();
-      for (std::size_t sidx = 0; sidx < subjects.size(); ++sidx) {
-        std::vector<std::string> row = {subjects[sidx]};
-        bool has = false;
-        for (const auto& n : networks) {
-          row.push_back(F3(Get(res[n]["touch_accuracy"]["per_subject"][sidx])));
-          has = has || res[n]["touch_accuracy"]["per_subject_instances"][sidx].get<std::int64_t>() > 0;
-        }
-        if (has) touch.AddRow(row);
-      }
-      std::vector<std::string> all_row = {"All"};
-      for (const auto& n : networks) all_row.push_back(F3(Get(res[n]["touch_accuracy"]["accuracy"])));
-      touch.AddRow(all_row);
-      touch.BoldBestPerRow(1, false);
-      report::WriteTable(touch, dir, "table-touch");
-      add("## Accuracy at the touching point (§8.2)\n\n" + touch.ToMarkdown());
-    }
-  }
-
-  // A short reading, generated from the numbers above.
-  {
-    std::string s = "## Reading\n\n";
-    auto mean_of = [&](const std::string& n, const char* m) { return Get(res[n][m]); };
-    std::string best_e, best_g;
-    for (const auto& n : networks) {
-      if (best_e.empty() || mean_of(n, "mean_error") < mean_of(best_e, "mean_error")) best_e = n;
-      if (best_g.empty() || mean_of(n, "mean_grasp_error") < mean_of(best_g, "mean_grasp_error")) best_g = n;
-    }
-    s += fmt::format("- Lowest mean error: {} ({}); lowest mean grasp error: {} ({}).\n", NetworkDisplayName(best_e), F3(mean_of(best_e, "mean_error")),
-                     NetworkDisplayName(best_g), F3(mean_of(best_g, "mean_grasp_error")));
-    const double chance = r["chance_error"].get<double>();
-    for (const auto& n : networks)
-      s += fmt::format("- {}: mean error {} {} chance ({}).\n", NetworkDisplayName(n), F3(mean_of(n, "mean_error")),
-                       mean_of(n, "mean_error") < chance ? "below" : "NOT below", F3(chance));
-    // A network that answers one class on every test frame has learnt nothing, however its
-    // error compares; say so before any comparison is read.
-    for (const auto& n : networks) {
-      const json& counts = res[n]["confusion_counts"];
-      std::vector<double> predicted(counts.size(), 0.0);
-      for (const auto& row : counts)
-        for (std::size_t c = 0; c < row.size() && c < predicted.size(); ++c) predicted[c] += row[c].get<double>();
-      const auto nonzero = std::count_if(predicted.begin(), predicted.end(), [](double v) { return v > 0; });
-      if (nonzero == 1) {
-        const auto c = static_cast<std::size_t>(std::find_if(predicted.begin(), predicted.end(), [](double v) { return v > 0; }) - predicted.begin());
-        s += fmt::format("- **DEGENERATE: {} answers {} on every test frame**; its figures and the comparisons with it below carry no information.\n",
-                         NetworkDisplayName(n), r["classes"][c].get<std::string>());
-      }
-    }
-    for (const auto& t : r["ttests"]) {
-      const double p = Get(t["p_two_sided"]), d = Get(t["mean_difference"]);
-      s += fmt::format("- {} vs {}: the true class gets {} likelihood on average (mean difference {:+.4f}, p = {:.3g}); the thesis found the combined network significantly better (p < 0.001): {}.\n",
-                       NetworkDisplayName(t["a"]), NetworkDisplayName(t["b"]), d > 0 ? "more" : "less", d, p,
-                       d > 0 && p < 0.001 ? "reproduced" : "not reproduced");
-    }
-    if (r.contains("thesis")) {
-      const json& t = r["thesis"];
-      for (const auto& n : networks) {
-        if (!t["networks"].contains(n)) continue;
-        s += fmt::format("- {}: mean error {} vs thesis {} (difference {:+.3f}); mean grasp error {} vs {} ({:+.3f}).\n", NetworkDisplayName(n),
-                         F3(mean_of(n, "mean_error")), F3(t["networks"][n]["mean_error"].get<double>()), Get(t["networks"][n]["ours_minus_thesis_mean_error"]),
-                         F3(mean_of(n, "mean_grasp_error")), F3(t["networks"][n]["mean_grasp_error"].get<double>()),
-                         Get(t["networks"][n]["ours_minus_thesis_mean_grasp_error"]));
-      }
-      // The thesis's ordering of the networks by mean error.
-      std::vector<std::string> ours_order, thesis_order;
-      for (const auto& n : networks)
-        if (t["networks"].contains(n)) ours_order.push_back(n);
-      thesis_order = ours_order;
-      std::sort(ours_order.begin(), ours_order.end(), [&](const std::string& a, const std::string& b) { return mean_of(a, "mean_error") < mean_of(b, "mean_error"); });
-      std::sort(thesis_order.begin(), thesis_order.end(), [&](const std::string& a, const std::string& b) {
-        return t["networks"][a]["mean_error"].get<double>() < t["networks"][b]["mean_error"].get<double>();
-      });
-      if (ours_order.size() > 1)
-        s += fmt::format("- Ranking by mean error: ours {}, thesis {}: {}.\n", json(ours_order).dump(), json(thesis_order).dump(),
-                         ours_order == thesis_order ? "same order" : "different order");
-    }
-    add(s);
-  }
-  if (r.contains("extra") && !r["extra"].empty()) add("## Additional results\n\n```json\n" + r["extra"].dump(2) + "\n```");
-  add("## Files\n\n`results.json` (every number above and the per-fold training info), `config.toml` (the merged configuration), `provenance.json`, "
-      "tables as `.md/.csv/.tex`, figures as `.png/.svg` (with their gnuplot `.gp` and `.dat`).");
+json WriteGraspReport(const std::vector<FoldOutput>& folds, const GraspReportOptions& o, const fs::path& dir) {
+  const json r = GraspResults(folds, o);
+  fs::create_directories(dir);
+  ReportContext ctx{r, r["results"], r["networks"].get<std::vector<std::string>>(), r["classes"].get<std::vector<std::string>>(),
+                    o, dir, {}};
+  std::vector<std::string> paragraphs;  // of report.md
+  paragraphs.push_back("# " + o.title);
+  paragraphs.push_back(Overview(ctx));
+  paragraphs.push_back(ErrorTableSection(ctx));
+  if (r.contains("thesis")) paragraphs.push_back(ThesisComparisonSection(ctx));
+  if (!r["ttests"].empty()) paragraphs.push_back(TTestSection(ctx));
+  paragraphs.push_back(ConfusionSection(ctx));
+  paragraphs.push_back(AreaSection(ctx));
+  bool any_touch = false;
+  paragraphs.push_back(AccuracyOverTimeSection(ctx, &any_touch));
+  if (any_touch) paragraphs.push_back(TouchAccuracySection(ctx));
+  paragraphs.push_back(ReadingSection(ctx));
+  if (r.contains("extra") && !r["extra"].empty()) paragraphs.push_back("## Additional results\n\n```json\n" + r["extra"].dump(2) + "\n```");
+  paragraphs.push_back("## Files\n\n`results.json` (every number above and the per-fold training info), `config.toml` (the merged configuration), `provenance.json`, "
+                       "tables as `.md/.csv/.tex`, figures as `.png/.svg` (with their gnuplot `.gp` and `.dat`).");
 
   std::string text;
-  for (const auto& p : md) text += p + "\n\n";
+  for (const auto& p : paragraphs) text += p + "\n\n";
   WriteFileAtomic(dir / "report.md", text);
   json out = r;
-  out["figures"] = figures;
+  out["figures"] = ctx.figures;
   WriteFileAtomic(dir / "results.json", out.dump(1) + "\n");
   WriteFileAtomic(dir / "config.toml", o.config_toml);
   WriteFileAtomic(dir / "provenance.json", o.provenance.dump(2) + "\n");
