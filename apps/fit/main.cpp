@@ -61,7 +61,7 @@ void Run(const FitConfig& c, handpose::cli::RunContext& ctx) {
   j["condition_number"] = s.condition_number;
   j["train_rmse_angles_deg_mean"] = n_ang ? rmse_deg / n_ang : 0.0;
   j["train_rmse_translation_cm_mean"] = n_lin ? rmse_cm / n_lin : 0.0;
-  j["fit_seconds"] = s.fit_seconds;
+  j["fit_seconds"] = s.fit_s;
   ctx.AddOutput("model", c.out);
 }
 

@@ -51,7 +51,7 @@ void WriteEstimationModel(const std::filesystem::path& path, const EstimationMod
   w.SetAttr("/fit", "num_samples", static_cast<std::int64_t>(m.fit_summary.num_samples));
   w.SetAttr("/fit", "numerical_rank", static_cast<std::int64_t>(m.fit_summary.numerical_rank));
   w.SetAttr("/fit", "condition_number", m.fit_summary.condition_number);
-  w.SetAttr("/fit", "fit_seconds", m.fit_summary.fit_seconds);
+  w.SetAttr("/fit", "fit_seconds", m.fit_summary.fit_s);
   w.WriteVector("fit/train_rmse", m.fit_summary.train_rmse, "see dof_units");
   w.WriteMatrix("database/relative_poses", m.database, "see dof_units");
   w.SetAttr("/database", "translation_scale_per_cm", m.space.translation_scale_per_cm);
@@ -104,7 +104,7 @@ EstimationModel ReadEstimationModel(const std::filesystem::path& path) {
   m.fit_summary.num_features = NumFeatures(encoding);
   m.fit_summary.numerical_rank = static_cast<int>(r.ReadAttrInt("/fit", "numerical_rank"));
   m.fit_summary.condition_number = r.ReadAttrDouble("/fit", "condition_number");
-  m.fit_summary.fit_seconds = r.ReadAttrDouble("/fit", "fit_seconds");
+  m.fit_summary.fit_s = r.ReadAttrDouble("/fit", "fit_seconds");
   const auto rmse = r.ReadVector<double>("fit/train_rmse", n);
   m.fit_summary.train_rmse = Eigen::Map<const Eigen::VectorXd>(rmse.data(), n);
   m.provenance = r.ReadProvenance();

@@ -44,7 +44,7 @@ std::string EncoderFitOptions::Validate() const {
 std::string EncoderFitSummary::BriefReport() const {
   const double mean_rmse = train_rmse.size() > 0 ? train_rmse.mean() : 0.0;
   return fmt::format("{} samples x {} features: numerical rank {}, condition {:.3g}, mean training RMSE {:.4g}, {:.3f} s",
-                     num_samples, num_features, numerical_rank, condition_number, mean_rmse, fit_seconds);
+                     num_samples, num_features, numerical_rank, condition_number, mean_rmse, fit_s);
 }
 
 PolynomialEncoder::PolynomialEncoder(Encoding encoding, Eigen::MatrixXd coefficients, std::vector<bool> wraps,
@@ -179,7 +179,7 @@ PolynomialEncoder PolynomialEncoder::Fit(const Eigen::MatrixXd& inputs, const Ei
     for (Eigen::Index d = 0; d < y.cols(); ++d)
       if (wraps[d]) residual.col(d) = residual.col(d).unaryExpr([](double a) { return WrapAngleRad(a); });
     summary->train_rmse = (residual.colwise().squaredNorm() / static_cast<double>(y.rows())).cwiseSqrt().transpose();
-    summary->fit_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    summary->fit_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   }
   return encoder;
 }

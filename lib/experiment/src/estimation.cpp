@@ -203,7 +203,7 @@ void WriteFold(const fs::path& dir, const internal::EstimationFold& fold, const 
     json rmse = json::array();
     for (Eigen::Index i = 0; i < s.train_rmse.size(); ++i) rmse.push_back(Num(s.train_rmse[i]));
     info["fit_summaries"][name] = {{"num_samples", s.num_samples}, {"num_features", s.num_features}, {"numerical_rank", s.numerical_rank},
-                                   {"condition_number", Num(s.condition_number)}, {"train_rmse", rmse}, {"fit_seconds", Num(s.fit_seconds)}};
+                                   {"condition_number", Num(s.condition_number)}, {"train_rmse", rmse}, {"fit_seconds", Num(s.fit_s)}};
   }
   info["holdout"] = json::object();
   for (const auto& [name, h] : r.holdout)
@@ -237,7 +237,7 @@ EvaluationResult ReadFold(const fs::path& dir, estimation::PoseLayout* layout) {
       f.num_features = s.at("num_features").get<int>();
       f.numerical_rank = s.at("numerical_rank").get<int>();
       f.condition_number = NumFrom(s.at("condition_number"));
-      f.fit_seconds = NumFrom(s.at("fit_seconds"));
+      f.fit_s = NumFrom(s.at("fit_seconds"));
       f.train_rmse.resize(static_cast<Eigen::Index>(s.at("train_rmse").size()));
       for (std::size_t i = 0; i < s.at("train_rmse").size(); ++i) f.train_rmse[static_cast<Eigen::Index>(i)] = NumFrom(s.at("train_rmse")[i]);
       r.fit_summaries[name] = f;

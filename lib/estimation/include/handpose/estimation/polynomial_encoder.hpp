@@ -40,7 +40,7 @@ struct EncoderFitSummary {
   int numerical_rank = 0;         // of the N x F design; < F is the normal case here
   double condition_number = 0.0;  // of the retained part
   Eigen::VectorXd train_rmse;     // per DOF, DOF units (rad / cm), wrapped for wrapping DOFs
-  double fit_seconds = 0.0;
+  double fit_s = 0.0;
   std::string BriefReport() const;
 };
 
