@@ -250,26 +250,26 @@ struct ReportContext {
 };
 
 std::string Overview(const ReportContext& ctx) {
-  const json& r = ctx.results;
+  const json& results = ctx.results;
   const auto& classes = ctx.classes;
   return fmt::format("{} frames ({} grasp frames, {} grasp instances) in {} folds (one per held-out {}), {} classes ({}). "
                      "A frame's prediction is the class of highest likelihood. Chance error (uniform guess) = 1 − 1/{} = {}.",
-                     r["frames"].get<std::int64_t>(), r["grasp_frames"].get<std::int64_t>(), r["grasp_instances"].get<std::int64_t>(),
-                     r["folds"].size(), ctx.options.group_kind == "Fold" ? "fold" : fmt::format("{}", ctx.options.group_kind),
-                     classes.size(), json(classes).dump(), classes.size(), F3(r["chance_error"].get<double>()));
+                     results["frames"].get<std::int64_t>(), results["grasp_frames"].get<std::int64_t>(), results["grasp_instances"].get<std::int64_t>(),
+                     results["folds"].size(), ctx.options.group_kind == "Fold" ? "fold" : fmt::format("{}", ctx.options.group_kind),
+                     classes.size(), json(classes).dump(), classes.size(), F3(results["chance_error"].get<double>()));
 }
 
 // Table 6.2-style errors: per held-out group and the mean over groups.
 std::string ErrorTableSection(const ReportContext& ctx) {
-  const GraspReportOptions& o = ctx.options;
+  const GraspReportOptions& options = ctx.options;
   report::Table table;
-  table.caption = o.title + ": prediction error per held-out group (best per row in bold)";
+  table.caption = options.title + ": prediction error per held-out group (best per row in bold)";
   table.label = "tab:grasp-errors";
   table.header = {"Group", "Metric"};
   for (const auto& n : ctx.networks) table.header.push_back(NetworkDisplayName(n));
   for (const auto& f : ctx.results["folds"]) {
     for (const char* metric : {"error", "grasp_error"}) {
-      std::vector<std::string> row = {std::string(metric) == "error" ? o.group_kind + " " + f["name"].get<std::string>() : "",
+      std::vector<std::string> row = {std::string(metric) == "error" ? options.group_kind + " " + f["name"].get<std::string>() : "",
                                       std::string(metric) == "error" ? "Error" : "Grasp Error"};
       for (const auto& n : ctx.networks) row.push_back(F3(Get(f["networks"][n][metric])));
       table.AddRow(row);
@@ -288,9 +288,9 @@ std::string ErrorTableSection(const ReportContext& ctx) {
 
 // Ours beside the thesis table: per group where the group counts match, else the means only.
 std::string ThesisComparisonSection(const ReportContext& ctx) {
-  const json& r = ctx.results;
-  const GraspReportOptions& o = ctx.options;
-  const json& thesis_results = r["thesis"];
+  const json& results = ctx.results;
+  const GraspReportOptions& options = ctx.options;
+  const json& thesis_results = results["thesis"];
   report::Table table;
   table.caption = fmt::format("Ours against thesis Table {} ({}); difference = ours − thesis", thesis_results["id"].get<std::string>(),
                               thesis_results["caption"].get<std::string>());
@@ -304,7 +304,7 @@ std::string ThesisComparisonSection(const ReportContext& ctx) {
   const bool by_group = thesis_results["groups_match"].get<bool>();
   std::vector<std::pair<std::string, int>> rows;  // label, fold index (-1 = mean)
   if (by_group)
-    for (std::size_t g = 0; g < r["folds"].size(); ++g) rows.push_back({o.group_kind + " " + r["folds"][g]["name"].get<std::string>() + fmt::format(" / thesis {} {}", o.group_kind, g + 1), static_cast<int>(g)});
+    for (std::size_t g = 0; g < results["folds"].size(); ++g) rows.push_back({options.group_kind + " " + results["folds"][g]["name"].get<std::string>() + fmt::format(" / thesis {} {}", options.group_kind, g + 1), static_cast<int>(g)});
   rows.push_back({"Mean", -1});
   for (const auto& [label, g] : rows) {
     for (const char* metric : {"error", "grasp_error"}) {
@@ -315,7 +315,7 @@ std::string ThesisComparisonSection(const ReportContext& ctx) {
           ours = Get(ctx.per_network[n][std::string("mean_") + metric]);
           thesis = thesis_results["networks"][n][std::string("mean_") + metric].get<double>();
         } else {
-          ours = Get(r["folds"][static_cast<std::size_t>(g)]["networks"][n][metric]);
+          ours = Get(results["folds"][static_cast<std::size_t>(g)]["networks"][n][metric]);
           thesis = thesis_results["networks"][n][std::string("group_") + metric][static_cast<std::size_t>(g)].get<double>();
         }
         row.push_back(F3(ours));
@@ -365,22 +365,22 @@ std::string ConfusionSection(ReportContext& ctx) {
 
 // Fig. 6.16 / 8.3 area plots: the stacked mean likelihood over normalised grasp time.
 std::string AreaSection(ReportContext& ctx) {
-  const GraspReportOptions& o = ctx.options;
+  const GraspReportOptions& options = ctx.options;
   const auto& classes = ctx.classes;
   std::string section = fmt::format("## Likelihood over normalised grasp time (Fig. {})\n\nEvery instance of the grasp resampled to {} steps {}; the mean likelihood of each class stacked.\n\n",
-                                    o.area_to_touch ? "8.3" : "6.16", o.steps, o.area_to_touch ? "from its begin to its touching point" : "from its begin to its end");
+                                    options.area_to_touch ? "8.3" : "6.16", options.steps, options.area_to_touch ? "from its begin to its touching point" : "from its begin to its end");
   for (const auto& n : ctx.networks) {
     for (const auto& a : ctx.per_network[n]["area"]) {
       const int c = a["class"].get<int>();
       if (a["instances"].get<std::int64_t>() == 0) continue;
       report::LineFigure fig;
       fig.title = fmt::format("{}: mean likelihood during {} ({} instances)", NetworkDisplayName(n), classes[static_cast<std::size_t>(c)], a["instances"].get<std::int64_t>());
-      fig.x_label = o.area_to_touch ? "normalised time step (last = touching point)" : "normalised time step";
+      fig.x_label = options.area_to_touch ? "normalised time step (last = touching point)" : "normalised time step";
       fig.y_label = "likelihood (stacked)";
       fig.y_min = 0;
       fig.y_max = 1.0001;
       fig.x_min = 0;  // the steps exactly, no empty strip after the last one
-      fig.x_max = std::max(1, o.steps - 1);
+      fig.x_max = std::max(1, options.steps - 1);
       const json& m = a["mean_likelihood"];
       std::vector<double> cum(m.size(), 0.0);
       std::vector<report::Series> layers;
@@ -407,9 +407,9 @@ std::string AreaSection(ReportContext& ctx) {
 // Fig. 6.17 (accuracy over normalised time) and Fig. 6.18 (before the touching point) with the
 // times the accuracy stays above each threshold. `*any_touch`: some grasp has a touching point.
 std::string AccuracyOverTimeSection(ReportContext& ctx, bool* any_touch) {
-  const json& r = ctx.results;
-  const GraspReportOptions& o = ctx.options;
-  const json& res = ctx.per_network;
+  const json& results = ctx.results;
+  const GraspReportOptions& options = ctx.options;
+  const json& per_network = ctx.per_network;
   report::LineFigure fig;
   fig.title = "Accuracy during grasps (normalised time)";
   fig.x_label = "normalised time step";
@@ -419,14 +419,14 @@ std::string AccuracyOverTimeSection(ReportContext& ctx, bool* any_touch) {
   for (const auto& n : ctx.networks) {
     report::Series ser;
     ser.name = NetworkDisplayName(n);
-    for (const auto& x : res[n]["accuracy_normalised_time"]["x"]) ser.x.push_back(Get(x));
-    for (const auto& y : res[n]["accuracy_normalised_time"]["accuracy"]) ser.y.push_back(Get(y));
+    for (const auto& x : per_network[n]["accuracy_normalised_time"]["x"]) ser.x.push_back(Get(x));
+    for (const auto& y : per_network[n]["accuracy_normalised_time"]["accuracy"]) ser.y.push_back(Get(y));
     fig.series.push_back(ser);
   }
   const std::string normalised_link = ctx.AddFigure(fig, "accuracy-normalised-time");
 
   report::LineFigure before;
-  before.title = fmt::format("Accuracy before the touching point (last {:.0f} ms)", o.before_touch_s * 1000);
+  before.title = fmt::format("Accuracy before the touching point (last {:.0f} ms)", options.before_touch_s * 1000);
   before.x_label = "time to the touching point (ms)";
   before.y_label = "accuracy";
   before.y_min = 0;
@@ -437,7 +437,7 @@ std::string AccuracyOverTimeSection(ReportContext& ctx, bool* any_touch) {
     report::Series ser;
     ser.name = NetworkDisplayName(n);
     ser.style = "linespoints";
-    const json& c = res[n]["accuracy_before_touch"];
+    const json& c = per_network[n]["accuracy_before_touch"];
     for (std::size_t k = 0; k < c["x"].size(); ++k) {
       ser.x.push_back(Get(c["x"][k]) * 1000);
       ser.y.push_back(Get(c["accuracy"][k]));
@@ -453,21 +453,21 @@ std::string AccuracyOverTimeSection(ReportContext& ctx, bool* any_touch) {
   }
   section += ctx.AddFigure(before, "accuracy-before-touch") + "\n";
   section += "Time before the touching point from which the accuracy stays at or above the threshold up to the touching point:\n\n| network |";
-  for (double t : o.thresholds) section += fmt::format(" ≥ {:.1f} (ms) |", t);
+  for (double t : options.thresholds) section += fmt::format(" ≥ {:.1f} (ms) |", t);
   section += "\n|---|";
-  for (std::size_t k = 0; k < o.thresholds.size(); ++k) section += "---|";
+  for (std::size_t k = 0; k < options.thresholds.size(); ++k) section += "---|";
   section += "\n";
   for (const auto& n : ctx.networks) {
     section += "| " + NetworkDisplayName(n) + " |";
-    for (double t : o.thresholds) {
-      const double v = Get(res[n]["accuracy_stays_above_before_touch_s"][fmt::format("{:.2f}", t)]);
+    for (double t : options.thresholds) {
+      const double v = Get(per_network[n]["accuracy_stays_above_before_touch_s"][fmt::format("{:.2f}", t)]);
       section += std::isfinite(v) ? fmt::format(" {:.0f} |", v * 1000) : " never |";
     }
     section += "\n";
   }
-  if (r.contains("thesis") && r["thesis"].contains("crossings_ms")) {
+  if (results.contains("thesis") && results["thesis"].contains("crossings_ms")) {
     section += "\nThesis (§6.6, Fig. 6.18, controlled experiment):";
-    for (const auto& c : r["thesis"]["crossings_ms"])
+    for (const auto& c : results["thesis"]["crossings_ms"])
       section += fmt::format(" {} passes {:.1f} at {:.0f} ms;", NetworkDisplayName(c["network"]), c["threshold"].get<double>(), c["before_touch_ms"].get<double>());
     section += "\n";
   }
@@ -476,7 +476,7 @@ std::string AccuracyOverTimeSection(ReportContext& ctx, bool* any_touch) {
 
 // Accuracy at the touching point (§8.2), overall and per subject.
 std::string TouchAccuracySection(const ReportContext& ctx) {
-  const json& res = ctx.per_network;
+  const json& per_network = ctx.per_network;
   report::Table touch;
   touch.caption = "Prediction accuracy at the touching point (thesis §8.2: 0.876 in the VR user study)";
   touch.label = "tab:grasp-touch";
@@ -487,13 +487,13 @@ std::string TouchAccuracySection(const ReportContext& ctx) {
     std::vector<std::string> row = {subjects[subject]};
     bool has_instances = false;
     for (const auto& n : ctx.networks) {
-      row.push_back(F3(Get(res[n]["touch_accuracy"]["per_subject"][subject])));
-      has_instances = has_instances || res[n]["touch_accuracy"]["per_subject_instances"][subject].get<std::int64_t>() > 0;
+      row.push_back(F3(Get(per_network[n]["touch_accuracy"]["per_subject"][subject])));
+      has_instances = has_instances || per_network[n]["touch_accuracy"]["per_subject_instances"][subject].get<std::int64_t>() > 0;
     }
     if (has_instances) touch.AddRow(row);
   }
   std::vector<std::string> all_row = {"All"};
-  for (const auto& n : ctx.networks) all_row.push_back(F3(Get(res[n]["touch_accuracy"]["accuracy"])));
+  for (const auto& n : ctx.networks) all_row.push_back(F3(Get(per_network[n]["touch_accuracy"]["accuracy"])));
   touch.AddRow(all_row);
   touch.BoldBestPerRow(1, false);
   report::WriteTable(touch, ctx.dir, "table-touch");
@@ -502,11 +502,11 @@ std::string TouchAccuracySection(const ReportContext& ctx) {
 
 // A short reading, generated from the numbers above.
 std::string ReadingSection(const ReportContext& ctx) {
-  const json& r = ctx.results;
-  const json& res = ctx.per_network;
+  const json& results = ctx.results;
+  const json& per_network = ctx.per_network;
   const auto& networks = ctx.networks;
   std::string section = "## Reading\n\n";
-  auto mean_of = [&](const std::string& n, const char* m) { return Get(res[n][m]); };
+  auto mean_of = [&](const std::string& n, const char* m) { return Get(per_network[n][m]); };
   std::string best_error, best_grasp_error;
   for (const auto& n : networks) {
     if (best_error.empty() || mean_of(n, "mean_error") < mean_of(best_error, "mean_error")) best_error = n;
@@ -515,14 +515,14 @@ std::string ReadingSection(const ReportContext& ctx) {
   section += fmt::format("- Lowest mean error: {} ({}); lowest mean grasp error: {} ({}).\n", NetworkDisplayName(best_error),
                          F3(mean_of(best_error, "mean_error")), NetworkDisplayName(best_grasp_error),
                          F3(mean_of(best_grasp_error, "mean_grasp_error")));
-  const double chance = r["chance_error"].get<double>();
+  const double chance = results["chance_error"].get<double>();
   for (const auto& n : networks)
     section += fmt::format("- {}: mean error {} {} chance ({}).\n", NetworkDisplayName(n), F3(mean_of(n, "mean_error")),
                            mean_of(n, "mean_error") < chance ? "below" : "NOT below", F3(chance));
   // A network that answers one class on every test frame has learnt nothing, however its
   // error compares; say so before any comparison is read.
   for (const auto& n : networks) {
-    const json& counts = res[n]["confusion_counts"];
+    const json& counts = per_network[n]["confusion_counts"];
     std::vector<double> predicted(counts.size(), 0.0);
     for (const auto& row : counts)
       for (std::size_t c = 0; c < row.size() && c < predicted.size(); ++c) predicted[c] += row[c].get<double>();
@@ -530,17 +530,17 @@ std::string ReadingSection(const ReportContext& ctx) {
     if (nonzero == 1) {
       const auto c = static_cast<std::size_t>(std::find_if(predicted.begin(), predicted.end(), [](double v) { return v > 0; }) - predicted.begin());
       section += fmt::format("- **DEGENERATE: {} answers {} on every test frame**; its figures and the comparisons with it below carry no information.\n",
-                             NetworkDisplayName(n), r["classes"][c].get<std::string>());
+                             NetworkDisplayName(n), results["classes"][c].get<std::string>());
     }
   }
-  for (const auto& t : r["ttests"]) {
+  for (const auto& t : results["ttests"]) {
     const double p = Get(t["p_two_sided"]), d = Get(t["mean_difference"]);
     section += fmt::format("- {} vs {}: the true class gets {} likelihood on average (mean difference {:+.4f}, p = {:.3g}); the thesis found the combined network significantly better (p < 0.001): {}.\n",
                            NetworkDisplayName(t["a"]), NetworkDisplayName(t["b"]), d > 0 ? "more" : "less", d, p,
                            d > 0 && p < 0.001 ? "reproduced" : "not reproduced");
   }
-  if (r.contains("thesis")) {
-    const json& t = r["thesis"];
+  if (results.contains("thesis")) {
+    const json& t = results["thesis"];
     for (const auto& n : networks) {
       if (!t["networks"].contains(n)) continue;
       section += fmt::format("- {}: mean error {} vs thesis {} (difference {:+.3f}); mean grasp error {} vs {} ({:+.3f}).\n", NetworkDisplayName(n),
@@ -566,35 +566,35 @@ std::string ReadingSection(const ReportContext& ctx) {
 
 }  // namespace
 
-json WriteGraspReport(const std::vector<FoldOutput>& folds, const GraspReportOptions& o, const fs::path& dir) {
-  const json r = GraspResults(folds, o);
+json WriteGraspReport(const std::vector<FoldOutput>& folds, const GraspReportOptions& options, const fs::path& dir) {
+  const json results = GraspResults(folds, options);
   fs::create_directories(dir);
-  ReportContext ctx{r, r["results"], r["networks"].get<std::vector<std::string>>(), r["classes"].get<std::vector<std::string>>(),
-                    o, dir, {}};
+  ReportContext ctx{results, results["results"], results["networks"].get<std::vector<std::string>>(), results["classes"].get<std::vector<std::string>>(),
+                    options, dir, {}};
   std::vector<std::string> paragraphs;  // of report.md
-  paragraphs.push_back("# " + o.title);
+  paragraphs.push_back("# " + options.title);
   paragraphs.push_back(Overview(ctx));
   paragraphs.push_back(ErrorTableSection(ctx));
-  if (r.contains("thesis")) paragraphs.push_back(ThesisComparisonSection(ctx));
-  if (!r["ttests"].empty()) paragraphs.push_back(TTestSection(ctx));
+  if (results.contains("thesis")) paragraphs.push_back(ThesisComparisonSection(ctx));
+  if (!results["ttests"].empty()) paragraphs.push_back(TTestSection(ctx));
   paragraphs.push_back(ConfusionSection(ctx));
   paragraphs.push_back(AreaSection(ctx));
   bool any_touch = false;
   paragraphs.push_back(AccuracyOverTimeSection(ctx, &any_touch));
   if (any_touch) paragraphs.push_back(TouchAccuracySection(ctx));
   paragraphs.push_back(ReadingSection(ctx));
-  if (r.contains("extra") && !r["extra"].empty()) paragraphs.push_back("## Additional results\n\n```json\n" + r["extra"].dump(2) + "\n```");
+  if (results.contains("extra") && !results["extra"].empty()) paragraphs.push_back("## Additional results\n\n```json\n" + results["extra"].dump(2) + "\n```");
   paragraphs.push_back("## Files\n\n`results.json` (every number above and the per-fold training info), `config.toml` (the merged configuration), `provenance.json`, "
                        "tables as `.md/.csv/.tex`, figures as `.png/.svg` (with their gnuplot `.gp` and `.dat`).");
 
   std::string text;
   for (const auto& p : paragraphs) text += p + "\n\n";
   WriteFileAtomic(dir / "report.md", text);
-  json out = r;
+  json out = results;
   out["figures"] = ctx.figures;
   WriteFileAtomic(dir / "results.json", out.dump(1) + "\n");
-  WriteFileAtomic(dir / "config.toml", o.config_toml);
-  WriteFileAtomic(dir / "provenance.json", o.provenance.dump(2) + "\n");
+  WriteFileAtomic(dir / "config.toml", options.config_toml);
+  WriteFileAtomic(dir / "provenance.json", options.provenance.dump(2) + "\n");
   return out;
 }
 

@@ -476,7 +476,7 @@ FrameStreams SimulateFrames(const Context& ctx, const RecordingPlan& plan, const
                             const VideoSink& video, Rng& frame_rng, Progress* progress) {
   const GraspParams& p = ctx.p;
   const bool vr = p.experiment == "vr";
-  const Timeline& tl = sim.built.timeline;
+  const Timeline& timeline = sim.built.timeline;
   const double fps = p.video_fps;
   const std::int64_t num_frames = sim.num_frames;
   const double clock0_s = sim.clock0_s;
@@ -496,7 +496,7 @@ FrameStreams SimulateFrames(const Context& ctx, const RecordingPlan& plan, const
     const double t = static_cast<double>(k) / fps;
     frames.time_s[static_cast<std::size_t>(k)] = t;
     const Camera cam = sim.head.At(p, t);
-    const kinematics::Pose q = tl.hand.At(t, ctx.model, tl.objects);
+    const kinematics::Pose q = timeline.hand.At(t, ctx.model, timeline.objects);
     kinematics::ForwardKinematics(ctx.model, q, &data);
     frames.hand_pose.insert(frames.hand_pose.end(), q.data(), q.data() + q.size());
     frames.camera_position_cm.insert(frames.camera_position_cm.end(), {cam.position_cm.x(), cam.position_cm.y(), cam.position_cm.z()});
@@ -509,8 +509,8 @@ FrameStreams SimulateFrames(const Context& ctx, const RecordingPlan& plan, const
     scene.hand = &data;
     scene.skin_rgb = subject.skin_rgb;
     for (std::size_t slot = 0; slot < num_objects; ++slot) {
-      const Eigen::Isometry3d pose = tl.objects[slot].At(t);
-      const bool visible = tl.objects[slot].Visible(t);
+      const Eigen::Isometry3d pose = timeline.objects[slot].At(t);
+      const bool visible = timeline.objects[slot].Visible(t);
       frames.object_position_cm.insert(frames.object_position_cm.end(), {pose.translation().x(), pose.translation().y(), pose.translation().z()});
       frames.object_visible.push_back(visible ? 1 : 0);
       const ObjectParams& o = p.objects[static_cast<std::size_t>(plan.scene[slot])];
