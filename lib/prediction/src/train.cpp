@@ -372,7 +372,11 @@ class Checkpoints {
                {{"epoch", s.epoch}, {"batch", s.batch}, {"loss_sum", s.loss_sum}, {"correct", s.correct},
                 {"count", s.count}, {"seconds", s.seconds}},
                static_cast<int>(result_.history.size()));
-    LogInfo("interrupted in epoch {} after batch {}: saved; rerun with --resume to continue", s.epoch + 1, s.batch);
+    // How to continue depends on the tool (handpose-train needs --resume, a cross-validation
+    // fold resumes by itself), so the message names both.
+    LogInfo("interrupted in epoch {} after batch {}: state saved in {} (handpose-train: rerun with --resume; "
+            "handpose-crossval: rerun the same command)",
+            s.epoch + 1, s.batch, options_.out_dir.string());
   }
 
   void WriteMeta() {
