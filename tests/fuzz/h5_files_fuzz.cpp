@@ -485,6 +485,17 @@ void Mutate(Tree& tree, Program& p) {
 
 }  // namespace
 
+#ifdef HANDPOSE_LIBFUZZER
+// The templates are written before libFuzzer starts its per-input clock: on a starved,
+// niced campaign the first input otherwise spent > 10 s of wall time writing them and was
+// reported as a timeout (an input that is empty, at that).
+extern "C" int LLVMFuzzerInitialize(int* /*argc*/, char*** /*argv*/) {
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  (void)GetTemplates();
+  return 0;
+}
+#endif
+
 HANDPOSE_FUZZ_TARGET(h5_files) {
   static const bool quiet = (H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr), true);
   (void)quiet;
