@@ -19,6 +19,7 @@
 #include "handpose/core/unique_names.hpp"
 #include "handpose/core/units.hpp"
 #include "handpose/core/input_limits.hpp"
+#include "subject_prefix.hpp"
 
 namespace handpose::io {
 namespace {
@@ -290,19 +291,6 @@ double LengthUnitToMm(const std::string& unit_raw, bool* known) {
   return 1.0;
 }
 
-// Subject prefix "Name:" shared by every label that has a colon, or "" when
-// labels carry none or several different prefixes.
-std::string CommonPrefix(const std::vector<std::string>& labels) {
-  std::string prefix;
-  for (const auto& l : labels) {
-    const auto c = l.find(':');
-    if (c == std::string::npos) continue;
-    const std::string p = l.substr(0, c + 1);
-    if (prefix.empty()) prefix = p;
-    else if (prefix != p) return "";
-  }
-  return prefix;
-}
 
 std::string StripPrefix(const std::string& label, const std::string& prefix) {
   if (!prefix.empty() && label.rfind(prefix, 0) == 0) return label.substr(prefix.size());
@@ -556,7 +544,7 @@ PointLabels ReadPointLabels(const ParamTable& params, int num_points, RepairLog&
     for (std::size_t i = labels.size(); i < static_cast<std::size_t>(num_points); ++i) labels.push_back("");
   }
   labels.resize(static_cast<std::size_t>(num_points));
-  const std::string prefix = CommonPrefix(labels);
+  const std::string prefix = detail::CommonSubjectPrefix(labels);
   for (std::size_t i = 0; i < labels.size(); ++i) {
     labels[i] = StripPrefix(labels[i], prefix);
     if (labels[i].empty()) {

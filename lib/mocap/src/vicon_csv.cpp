@@ -16,6 +16,7 @@
 #include "handpose/core/error.hpp"
 #include "handpose/core/units.hpp"
 #include "handpose/core/input_limits.hpp"
+#include "subject_prefix.hpp"
 
 namespace handpose::io {
 namespace {
@@ -102,17 +103,6 @@ std::string ShortestNumber(double v) {
   return std::string(buf, ptr);
 }
 
-std::string CommonPrefix(const std::vector<std::string>& names) {
-  std::string prefix;
-  for (const auto& l : names) {
-    const auto c = l.find(':');
-    if (c == std::string::npos) continue;
-    const std::string p = l.substr(0, c + 1);
-    if (prefix.empty()) prefix = p;
-    else if (prefix != p) return "";
-  }
-  return prefix;
-}
 
 }  // namespace
 
@@ -270,7 +260,7 @@ MocapRecording ReadViconCsv(const std::filesystem::path& path) {
   for (const Block* b : {traj, model})
     if (b)
       for (const auto& g : b->groups) all_names.push_back(g.name);
-  const std::string prefix = CommonPrefix(all_names);
+  const std::string prefix = detail::CommonSubjectPrefix(all_names);
   auto strip = [&](const std::string& n) { return !prefix.empty() && n.rfind(prefix, 0) == 0 ? n.substr(prefix.size()) : n; };
 
   std::vector<std::string> labels;
