@@ -80,14 +80,20 @@ void DeriveWrist(LeapHand& h) {
   h.wrist_derived = true;
 }
 
-LeapFrame PlaybackFrame(const json& f, const Ctx& c) {
-  if (!f.is_object()) throw InputError::At(c.file, c.record, "a frame object", input::QuoteJson(f));
+// A frame's id and time (µs in both Leap formats); `what` names the expected object.
+LeapFrame FrameHeader(const json& f, const Ctx& c, const char* what) {
+  if (!f.is_object()) throw InputError::At(c.file, c.record, what, input::QuoteJson(f));
   LeapFrame frame;
   frame.id = Int(f, "id", c, false);
   if (!f.contains("timestamp") || !f["timestamp"].is_number()) {
     throw InputError::At(c.file, c.record, "a numeric 'timestamp' (µs)", f.contains("timestamp") ? input::QuoteJson(f["timestamp"]) : "none");
   }
   frame.time_s = f["timestamp"].get<double>() * 1e-6;
+  return frame;
+}
+
+LeapFrame PlaybackFrame(const json& f, const Ctx& c) {
+  LeapFrame frame = FrameHeader(f, c, "a frame object");
   for (const json& hj : Array(f, "hands", c)) {
     if (!hj.is_object()) throw InputError::At(c.file, c.record, "hand objects", input::QuoteJson(hj));
     LeapHand h;
@@ -129,13 +135,7 @@ LeapFrame PlaybackFrame(const json& f, const Ctx& c) {
 }
 
 LeapFrame WebVisualizerFrame(const json& f, const Ctx& c) {
-  if (!f.is_object()) throw InputError::At(c.file, c.record, "a 'frame' object", input::QuoteJson(f));
-  LeapFrame frame;
-  frame.id = Int(f, "id", c, false);
-  if (!f.contains("timestamp") || !f["timestamp"].is_number()) {
-    throw InputError::At(c.file, c.record, "a numeric 'timestamp' (µs)", f.contains("timestamp") ? input::QuoteJson(f["timestamp"]) : "none");
-  }
-  frame.time_s = f["timestamp"].get<double>() * 1e-6;
+  LeapFrame frame = FrameHeader(f, c, "a 'frame' object");
   for (const json& hj : Array(f, "hands", c)) {
     if (!hj.is_object()) throw InputError::At(c.file, c.record, "hand objects", input::QuoteJson(hj));
     LeapHand h;
