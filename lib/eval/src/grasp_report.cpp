@@ -15,13 +15,13 @@
 #include "handpose/report/stats.hpp"
 #include "handpose/report/table.hpp"
 #include "handpose/io/formats.hpp"
+#include "handpose/core/units.hpp"
 
 namespace handpose::eval {
 namespace {
 
 namespace fs = std::filesystem;
 using nlohmann::json;
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 json Num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 double Get(const json& j) { return j.is_number() ? j.get<double>() : kNaN; }

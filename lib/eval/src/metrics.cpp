@@ -7,11 +7,11 @@
 #include <fmt/format.h>
 
 #include "handpose/core/error.hpp"
+#include "handpose/core/units.hpp"
 
 namespace handpose::eval {
 namespace {
 
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 std::string SourceOf(const io::GraspSamples& s) { return s.source.empty() ? "<memory>" : s.source; }
 

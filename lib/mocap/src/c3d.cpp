@@ -25,7 +25,6 @@ namespace handpose::io {
 namespace {
 
 constexpr std::size_t kBlock = 512;
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 enum class Processor { kIntel, kDec, kMips };
 

@@ -32,7 +32,8 @@ std::vector<std::string> SplitTabs(std::string_view line) {
   return cells;
 }
 
-bool ParseDouble(const std::string& s, double* v) {
+// Strict: the whole cell, no sign prefix, no blanks (Qualisys writes neither).
+bool ParseTsvNumber(const std::string& s, double* v) {
   if (s.empty()) return false;
   auto [ptr, ec] = std::from_chars(s.data(), s.data() + s.size(), *v);
   return ec == std::errc() && ptr == s.data() + s.size();
@@ -78,7 +79,7 @@ MocapRecording ReadQualisysTsv(const std::filesystem::path& path) {
   };
   if (header.empty()) fail(0, 0, "a Qualisys header line such as NO_OF_FRAMES", lines.empty() ? "an empty file" : input::Quote(lines[0]));
   double rate = 0;
-  if (!ParseDouble(value("FREQUENCY"), &rate) || !(rate > 0) || !std::isfinite(rate))
+  if (!ParseTsvNumber(value("FREQUENCY"), &rate) || !(rate > 0) || !std::isfinite(rate))
     throw InputError::At(file, "header FREQUENCY", "a positive number", input::Quote(value("FREQUENCY")));
   auto names_it = header.find("MARKER_NAMES");
   if (names_it == header.end()) throw InputError::At(file, "header MARKER_NAMES", "marker names", "no such line");
@@ -127,7 +128,7 @@ MocapRecording ReadQualisysTsv(const std::filesystem::path& path) {
     for (std::size_t k = 0; k < 3 * m; ++k) {
       const std::string& c = cells[col0 + k];
       if (c.empty()) continue;
-      if (!ParseDouble(c, &v[k])) fail(i, col0 + k, "a number or an empty cell", input::Quote(c));
+      if (!ParseTsvNumber(c, &v[k])) fail(i, col0 + k, "a number or an empty cell", input::Quote(c));
       if (!std::isfinite(v[k])) v[k] = std::numeric_limits<double>::quiet_NaN();
     }
     rows.push_back(std::move(v));

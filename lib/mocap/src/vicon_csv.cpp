@@ -9,6 +9,7 @@
 #include <cmath>
 #include <limits>
 #include <map>
+#include <optional>
 
 #include <fmt/format.h>
 
@@ -16,12 +17,12 @@
 #include "handpose/core/error.hpp"
 #include "handpose/core/units.hpp"
 #include "handpose/core/input_limits.hpp"
+#include "handpose/core/text_fields.hpp"
 #include "subject_prefix.hpp"
 
 namespace handpose::io {
 namespace {
 
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 std::string TrimCell(std::string_view s) {
   std::size_t b = 0;
@@ -51,13 +52,12 @@ bool Blank(const std::vector<std::string>& cells) {
   return std::all_of(cells.begin(), cells.end(), [](const std::string& c) { return c.empty(); });
 }
 
-bool ParseDouble(const std::string& s, double* v) {
-  if (s.empty()) return false;
-  const char* b = s.data();
-  const char* e = s.data() + s.size();
-  if (*b == '+') ++b;
-  auto [ptr, ec] = std::from_chars(b, e, *v);
-  return ec == std::errc() && ptr == e;
+// Cells are trimmed already (TrimCell), so the shared strict parser reads them exactly as the
+// reader's own did: an optional '+', then the whole cell as one number.
+bool ParseCellNumber(const std::string& s, double* v) {
+  const std::optional<double> parsed = text::ParseDouble(s);
+  if (parsed) *v = *parsed;
+  return parsed.has_value();
 }
 
 bool ParseInt(const std::string& s, std::int64_t* v) {
@@ -138,7 +138,7 @@ MocapRecording ReadViconCsv(const std::filesystem::path& path) {
     const bool known = head == "trajectories" || head == "model outputs";
     // A block name is followed by a numeric rate line; preamble lines (Title, Date, ...) are not.
     double rate = 0;
-    const bool looks_like_block = i + 1 < lines.size() && !lines[i + 1].empty() && ParseDouble(lines[i + 1][0], &rate);
+    const bool looks_like_block = i + 1 < lines.size() && !lines[i + 1].empty() && ParseCellNumber(lines[i + 1][0], &rate);
     if (!known) {
       if (looks_like_block && seen_block) repairs.Add("csv.block_skipped");
       if (looks_like_block) seen_block = true;
@@ -200,7 +200,7 @@ MocapRecording ReadViconCsv(const std::filesystem::path& path) {
         for (const auto& col : g.columns) {
           double v = kNaN;
           if (col.index < cells.size() && !cells[col.index].empty()) {
-            if (!ParseDouble(cells[col.index], &v))
+            if (!ParseCellNumber(cells[col.index], &v))
               fail(row, col.index, "a number or an empty cell", input::Quote(cells[col.index]));
             if (!std::isfinite(v)) {
               repairs.Add("csv.nonfinite_cell_missing");
