@@ -8,6 +8,7 @@
 #include "handpose/core/error.hpp"
 #include "handpose/eyetracking/gaze.hpp"
 #include "handpose/gaze/gaze_preprocess.hpp"
+#include "testing/python_numbers.hpp"
 #include "testing/testing.hpp"
 
 namespace handpose::io {
@@ -17,15 +18,7 @@ namespace fs = std::filesystem;
 
 fs::path PupilDir() { return testing::FixturesDir() / "gaze" / "pupil-core"; }
 
-std::vector<double> Python(const std::string& script) {
-  const auto r = testing::RunProcess({testing::DebianPython(), "-c", script});
-  EXPECT_EQ(r.exit_code, 0) << r.err;
-  std::istringstream in(r.out);
-  std::vector<double> v;
-  double x;
-  while (in >> x) v.push_back(x);
-  return v;
-}
+std::vector<double> Python(const std::string& script) { return testing::PythonNumbers(script); }
 
 std::size_t CountEye(const GazeRecording& r, GazeEye eye) {
   std::size_t n = 0;

@@ -8,6 +8,7 @@
 
 #include "handpose/core/error.hpp"
 #include "handpose/eyetracking/gaze.hpp"
+#include "testing/python_numbers.hpp"
 #include "testing/testing.hpp"
 
 namespace handpose::io {
@@ -25,15 +26,7 @@ const GazeRecording& Cached(const std::string& sub) {
   return it->second;
 }
 
-std::vector<double> Python(const std::string& script) {
-  const auto r = testing::RunProcess({testing::DebianPython(), "-c", script});
-  EXPECT_EQ(r.exit_code, 0) << r.err;
-  std::istringstream in(r.out);
-  std::vector<double> v;
-  double x;
-  while (in >> x) v.push_back(x);
-  return v;
-}
+std::vector<double> Python(const std::string& script) { return testing::PythonNumbers(script); }
 
 void WriteGzip(const fs::path& p, const std::string& text) {
   gzFile f = gzopen(p.c_str(), "wb");

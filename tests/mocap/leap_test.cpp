@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "handpose/core/error.hpp"
+#include "testing/python_numbers.hpp"
 #include "testing/testing.hpp"
 
 namespace handpose::io {
@@ -21,15 +22,7 @@ const LeapRecording& Brian() {  // 3.9 MB of JSON: parsed once per binary
   return rec;
 }
 
-std::vector<double> Python(const std::string& script) {
-  const auto r = testing::RunProcess({testing::DebianPython(), "-c", script});
-  EXPECT_EQ(r.exit_code, 0) << r.err;
-  std::istringstream in(r.out);
-  std::vector<double> v;
-  double x;
-  while (in >> x) v.push_back(x);
-  return v;
-}
+std::vector<double> Python(const std::string& script) { return testing::PythonNumbers(script); }
 
 TEST(Leap, PlaybackFixtureMatchesSources) {
   HANDPOSE_REQUIRE_FIXTURES();
