@@ -11,8 +11,22 @@
 # one module must not define the same suite (checked here), and a file with no suite is a
 # configure error rather than a ctest entry that runs nothing. A run that selects no test
 # fails too ("Running 0 tests").
+set(HANDPOSE_TEST_PCH_HEADERS <gtest/gtest.h> <Eigen/Core> <nlohmann/json.hpp> <fmt/format.h>
+  <filesystem> <string> <vector> <map> <memory> <functional>)
+
+# handpose_test_flags(TARGET): what every test executable (and the PCH donor) compiles with.
+function(handpose_test_flags target)
+  # With gtest's headers first (the PCH), GCC 12 inlines libstdc++'s basic_string move into
+  # tests/estimation/cli_test.cpp differently and reports a -Warray-bounds false positive
+  # inside char_traits::copy, and -Wstringop-overflow with it (the family of the -Wrestrict
+  # one in HandposeHelpers).
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+    target_compile_options(${target} PRIVATE -Wno-array-bounds -Wno-stringop-overflow)
+  endif()
+endfunction()
+
 function(handpose_glob_tests module)
-  cmake_parse_arguments(ARG "" "" "DEPS" ${ARGN})
+  cmake_parse_arguments(ARG "OWN_PCH" "" "DEPS" ${ARGN})
   file(GLOB test_files CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
   list(SORT test_files)
   if(NOT test_files)
@@ -24,16 +38,16 @@ function(handpose_glob_tests module)
   handpose_set_warnings(${target})
   set_target_properties(${target} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
   # Test files are not unity-built (their file-local helpers share names across files), so
-  # the headers nearly every one of them parses are precompiled once per module instead.
-  handpose_precompile_headers(${target} <gtest/gtest.h> <Eigen/Core> <nlohmann/json.hpp>
-    <fmt/format.h> <filesystem> <string> <vector> <map> <memory> <functional>)
-  # With gtest's headers first (the PCH), GCC 12 inlines libstdc++'s basic_string move into
-  # tests/estimation/cli_test.cpp differently and reports a -Warray-bounds false positive
-  # inside char_traits::copy, and -Wstringop-overflow with it (the family of the -Wrestrict
-  # one in HandposeHelpers).
-  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
-    target_compile_options(${target} PRIVATE -Wno-array-bounds -Wno-stringop-overflow)
+  # the headers nearly every one of them parses are precompiled, once for all test executables
+  # (handpose_test_pch, tests/testing). libtorch's interface defines _GLIBCXX_USE_CXX11_ABI,
+  # which libstdc++'s headers read, so GCC refuses the shared PCH for a module that links it
+  # (OWN_PCH: its own, as before); clang refuses any command-line macro difference.
+  if(ARG_OWN_PCH OR NOT CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    handpose_precompile_headers(${target} ${HANDPOSE_TEST_PCH_HEADERS})
+  elseif(HANDPOSE_PCH)
+    target_precompile_headers(${target} REUSE_FROM handpose_test_pch)
   endif()
+  handpose_test_flags(${target})
 
   set(seen_suites "")
   foreach(file IN LISTS test_files)

@@ -3,7 +3,7 @@ if(NOT TARGET handpose::export)
   return()
 endif()
 find_package(Torch REQUIRED)
-handpose_glob_tests(export DEPS handpose::export handpose::estimation handpose::prediction handpose::runtime handpose::io
+handpose_glob_tests(export OWN_PCH DEPS handpose::export handpose::estimation handpose::prediction handpose::runtime handpose::io
   nlohmann_json::nlohmann_json ${TORCH_LIBRARIES})
 foreach(t IN ITEMS test_export)
   if(TARGET ${t})

@@ -1,5 +1,5 @@
 if(TARGET handpose::prediction)
-  handpose_glob_tests(prediction DEPS handpose::prediction handpose::io)
+  handpose_glob_tests(prediction OWN_PCH DEPS handpose::prediction handpose::io)
   if(TARGET handpose-train AND TARGET test_prediction)
     add_dependencies(test_prediction handpose-train)
   endif()
