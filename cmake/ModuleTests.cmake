@@ -37,8 +37,19 @@ function(handpose_glob_tests module)
   target_link_libraries(${target} PRIVATE ${ARG_DEPS} handpose_testing GTest::gtest)
   handpose_set_warnings(${target})
   set_target_properties(${target} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
-  # Test files are not unity-built (their file-local helpers share names across files), so
-  # the headers nearly every one of them parses are precompiled, once for all test executables
+  # Unity batches: a test file costs ~1.4 s before its first line (loading the PCH) and
+  # instantiates the same gtest/fmt/json templates as its neighbours. Test files share
+  # helper names (two MakeFolds in tests/eval, ...), so each file's anonymous namespace holds
+  # a namespace HANDPOSE_TEST_FILE_ID, unique per file in a unity batch (CMake defines it
+  # before each file) and empty otherwise: unqualified lookup finds the file's own helper
+  # first, and a use of another file's helper cannot happen silently.
+  if(HANDPOSE_UNITY_BUILD)
+    set_target_properties(${target} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 8
+      UNITY_BUILD_UNIQUE_ID HANDPOSE_TEST_FILE_ID)
+  else()
+    target_compile_definitions(${target} PRIVATE HANDPOSE_TEST_FILE_ID=)
+  endif()
+  # The headers nearly every test file parses are precompiled, once for all test executables
   # (handpose_test_pch, tests/testing). libtorch's interface defines _GLIBCXX_USE_CXX11_ABI,
   # which libstdc++'s headers read, so GCC refuses the shared PCH for a module that links it
   # (OWN_PCH: its own, as before); clang refuses any command-line macro difference.
@@ -72,6 +83,11 @@ function(handpose_glob_tests module)
     endforeach()
     if(NOT patterns)
       message(FATAL_ERROR "${file}: no TEST/TEST_F/TEST_P/TYPED_TEST found; every *_test.cpp must define a suite")
+    endif()
+    file(STRINGS ${file} file_namespace REGEX "^namespace HANDPOSE_TEST_FILE_ID {$")
+    if(NOT file_namespace)
+      message(FATAL_ERROR "${file}: no 'namespace HANDPOSE_TEST_FILE_ID {' line; every *_test.cpp puts its "
+                          "tests and helpers in it, inside its anonymous namespace (cmake/ModuleTests.cmake, unity batches)")
     endif()
     foreach(pattern IN LISTS patterns)
       list(FIND seen_suites "${pattern}" where)

@@ -15,6 +15,7 @@
 
 namespace handpose {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 namespace fs = std::filesystem;
 
@@ -77,5 +78,6 @@ TEST(StdoutJson, EveryToolPrintsOneObjectAndNothingElse) {
   EXPECT_EQ(tools_checked, tools);
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose

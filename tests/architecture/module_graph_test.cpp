@@ -20,6 +20,7 @@
 
 namespace handpose {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 namespace fs = std::filesystem;
 using Graph = std::map<std::string, std::set<std::string>>;
@@ -182,5 +183,6 @@ TEST(ModuleGraph, TheCheckSeesADifference) {
   EXPECT_TRUE(Documented().at("runtime").empty());
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose

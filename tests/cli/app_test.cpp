@@ -9,6 +9,7 @@
 
 namespace handpose {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 using testing::ProcessResult;
 
@@ -165,5 +166,6 @@ TEST_F(CliApp, MissingSubcommandIsUsageError) {
   EXPECT_EQ(r.exit_code, 2);
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose

@@ -12,6 +12,7 @@
 
 namespace handpose::cli {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 using handpose::testing::TempDir;
 using handpose::testing::WriteText;
@@ -65,5 +66,6 @@ TEST(OutCheck, RefusesAFolderThatCannotBeWritten) {
   EXPECT_NE(e.find("cannot create files in /proc"), std::string::npos) << e;
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::cli

@@ -7,6 +7,7 @@
 
 namespace handpose {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 TEST(AtomicOutput, NothingAppearsUntilCommit) {
   testing::TempDir tmp;
@@ -38,5 +39,6 @@ TEST(ReadFile, MissingFileNamesPath) {
   }
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose

@@ -7,6 +7,7 @@
 
 namespace handpose {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 TEST(Rng, SameSeedSameStream) {
   Rng a(42), b(42), c(43);
@@ -53,5 +54,6 @@ TEST(Rng, DerivedStreamsDiffer) {
   EXPECT_EQ(a2.NextU64(), a3.NextU64());
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose

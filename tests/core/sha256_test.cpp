@@ -8,6 +8,7 @@
 
 namespace handpose {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 // FIPS 180-4 / NIST example vectors.
 TEST(Sha256, KnownVectors) {
@@ -41,5 +42,6 @@ TEST(Sha256, FileMatchesSha256sum) {
   EXPECT_THROW(Sha256File(tmp / "missing"), IoError);
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose

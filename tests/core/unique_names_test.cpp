@@ -8,6 +8,7 @@
 
 namespace handpose {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 // The rule by its definition, slowly: for each duplicate, try k = 2, 3, ... against every
 // name already in the output.
@@ -78,5 +79,6 @@ TEST(UniqueNames, CostIsLinearForManyEqualNames) {
   EXPECT_LE(r2.lookups, 3 * static_cast<std::int64_t>(taken.size()));
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose

@@ -6,6 +6,7 @@
 
 namespace handpose {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 TEST(WrapAngle, MapsIntoHalfOpenInterval) {
   const double pi = std::numbers::pi;
@@ -20,5 +21,6 @@ TEST(WrapAngle, MapsIntoHalfOpenInterval) {
   }
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose

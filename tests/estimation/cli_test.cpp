@@ -16,6 +16,7 @@
 
 namespace handpose::estimation {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 using testing::RunApp;
 
@@ -192,5 +193,6 @@ TEST_F(Cli, CrossvalErrors) {
   ExpectOneLineError(r, "magic");
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::estimation

@@ -13,6 +13,7 @@
 
 namespace handpose::estimation {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 TEST(Encoding, FeatureCountsMatchThesis) {
   EXPECT_EQ(NumFeatures(Encoding::kLinear), 16);
@@ -120,5 +121,6 @@ TEST(Touch, ApplyAssignmentInvertsContactsOf) {
   for (int f : {1, 2, 4}) EXPECT_EQ(back.position_in.row(f), t.position_in.row(f));
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::estimation

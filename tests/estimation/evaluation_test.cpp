@@ -12,6 +12,7 @@
 
 namespace handpose::estimation {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 TEST(Evaluation, CombinationsSeenOnlyInPassingAreLeftOut) {
   const kinematics::HandModel model = test::LoadHand(testing::SourceDir());
@@ -79,5 +80,6 @@ TEST(Evaluation, HoldoutScoresEncodingsOnUnseenTrainingFrames) {
   EXPECT_TRUE(std::isfinite(h.wrist_cm));
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::estimation

@@ -18,6 +18,7 @@
 
 namespace handpose::estimation {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 const std::vector<std::uint8_t> kMasks = {0b11111, 0b00011, 0b00111, 0b01011, 0b11110};
 
@@ -281,5 +282,6 @@ TEST(PolynomialEncoder, BadInputIsReported) {
   EXPECT_THROW(PolynomialEncoder::Fit(Eigen::MatrixXd(0, 15), Eigen::MatrixXd(0, 2), {false, false}, {}), InputError);
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::estimation

@@ -16,6 +16,7 @@
 
 namespace handpose::estimation {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 TEST(NearestNeighbour, KdTreeAgreesWithBruteForceOnRandomData) {
   for (int dim : {3, 10, 48}) {
@@ -250,5 +251,6 @@ TEST(StreamingLabeller, RelabelsOnlyWhenAnUnseenIdAppears) {
   EXPECT_THROW(streaming.Update(est, {}, pose), InputError);
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::estimation

@@ -13,6 +13,7 @@
 
 namespace handpose::estimation {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 // Inputs as the encoder sees them: relative positions (in), lifted fingers at -1, 0/1 flags.
 Eigen::VectorXd RandomInput(Rng& rng) {
@@ -93,5 +94,6 @@ TEST(QuadraticKernel, EncoderEvaluateUsesItAndWrapsAngles) {
   }
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::estimation

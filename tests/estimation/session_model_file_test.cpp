@@ -14,6 +14,7 @@
 
 namespace handpose::estimation {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 class Files : public ::testing::Test {
  protected:
@@ -143,5 +144,6 @@ TEST_F(Files, ModelRoundTripAndH5pyView) {
   }
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::estimation

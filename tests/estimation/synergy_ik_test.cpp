@@ -11,6 +11,7 @@
 
 namespace handpose::estimation {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 class SynergyIk : public ::testing::Test {
  protected:
@@ -168,5 +169,6 @@ TEST_F(SynergyIk, UnlabelledUsesFingertipNearestNeighbour) {
   EXPECT_NEAR(r.score, 0.0, 1e-12);  // a training frame matches itself
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::estimation

@@ -10,6 +10,7 @@
 
 namespace handpose::eval {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 TEST(ClassGrouping, DropRareClassesRemovesTheirFramesOnly) {
   io::GraspSamples s = testing::SyntheticGrasps({.subjects = 2, .objects = 1, .classes = 3, .repeats = 1});
@@ -93,5 +94,6 @@ TEST(DropClassesOfFewGroups, DropsClassesOfOneSubjectOnly) {
   EXPECT_THROW(DropClassesOfFewGroups(s, s.subject, 4, nullptr), InputError);
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::eval

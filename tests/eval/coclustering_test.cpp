@@ -15,6 +15,7 @@
 
 namespace handpose::eval {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 // A 23 × 23 "confusion matrix" with 4 planted groups (sizes 7, 6, 5, 5) in shuffled order:
 // large counts within a group, small ones across groups.
@@ -132,5 +133,6 @@ TEST(Cocluster, AgreesWithSklearn) {
   }
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::eval

@@ -18,6 +18,7 @@
 
 namespace handpose::eval {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -310,5 +311,6 @@ TEST_F(CrossvalCli, SubmitSlurmDryRun) {
   EXPECT_NE(r.err.find("sbatch"), std::string::npos) << r.err;
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::eval

@@ -17,6 +17,7 @@
 
 namespace handpose::eval {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -172,5 +173,6 @@ TEST(GraspReport, MismatchedFoldsAreRefused) {
   EXPECT_THROW(GraspResults(fine, o), ConfigError);
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::eval

@@ -12,6 +12,7 @@
 
 namespace handpose::eval {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 TEST(GroupingVsTruth, ContingencyAndAdjustedRandIndexMatchSklearn) {
   HANDPOSE_REQUIRE_PYTHON_MODULE("h5py");
@@ -51,5 +52,6 @@ TEST(GroupingVsTruth, ContingencyAndAdjustedRandIndexMatchSklearn) {
   EXPECT_NE(bad.exit_code, 0);
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::eval

@@ -13,6 +13,7 @@
 
 namespace handpose::eval {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 // Trial A (subject s1, 10 fps): labels 0 0 1 1 1 1 0 2 2 0, touching points at frames 4 and 8.
 // Trial B (subject s2): labels 0 1 1 0, touching point at frame 2.
@@ -235,5 +236,6 @@ TEST(Metrics, PairedTTestOnTrueClassLikelihoodMatchesScipy) {
   EXPECT_EQ(ours.dof, n - 1);
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::eval

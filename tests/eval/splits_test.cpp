@@ -13,6 +13,7 @@
 
 namespace handpose::eval {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 using testing::SyntheticGrasps;
 
@@ -168,5 +169,6 @@ TEST(Splits, FoldFileRoundTripAndChecks) {
   EXPECT_THROW(ReadFoldPlan(dir / "broken.json"), InputError);
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::eval

@@ -11,6 +11,7 @@
 
 namespace handpose::eval {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 TEST(SubsampleFrames, KeepsEveryKthFrameAndSnapsTouches) {
   // touch_offset 7 with stride 3: grasp begins are at multiples of 20 (+8), so touches fall on
@@ -68,5 +69,6 @@ TEST(SubsampleFrames, StrideOneIsIdentityAndZeroIsRefused) {
   EXPECT_THROW(SubsampleFrames(s, 0), UsageError);
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::eval

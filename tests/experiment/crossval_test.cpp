@@ -27,6 +27,7 @@
 
 namespace handpose::experiment {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -332,5 +333,6 @@ TEST_F(EstimationExperiment, PairIsOneFoldAndMissingInputsAreErrors) {
   EXPECT_THROW(PlanEstimation(o), ConfigError);
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::experiment

@@ -40,6 +40,7 @@
 
 namespace handpose::experiment {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 namespace fs = std::filesystem;
 using nlohmann::json;
 using handpose::testing::ReadText;
@@ -572,5 +573,6 @@ TEST_F(SlurmCrossval, EstimationLeaveOneTrialOutThroughSlurmEqualsTheOneProcessR
   ExpectSameResults(tmp / "one-process", tmp / "slurm", 50);
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::experiment

@@ -19,6 +19,7 @@
 
 namespace handpose::experiment {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 namespace fs = std::filesystem;
 using handpose::testing::ReadText;
 using handpose::testing::RunProcess;
@@ -360,5 +361,6 @@ TEST(SlurmEnvironment, ArrayTaskIdIsTheFoldIndexWithinThePlan) {
   }
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::experiment

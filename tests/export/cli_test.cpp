@@ -10,6 +10,7 @@
 
 namespace handpose::exporter {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 TEST(ExportCli, WritesRuntimeFileThatTheCApiLoads) {
   const auto& t = test::GetTrained();
@@ -109,5 +110,6 @@ TEST(ExportCli, ExportsATrainedNetworkFolderInEveryFormat) {
   EXPECT_NE(r.err.find("model.json"), std::string::npos) << r.err;
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::exporter

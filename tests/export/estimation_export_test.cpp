@@ -10,6 +10,7 @@
 
 namespace handpose::exporter {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 runtime::EstimationModelData Export(const estimation::EstimationModel& m, const ReductionOptions& r = {}) {
   return ToRuntimeEstimation(m, io::DeviceGeometry::IPad2(), r, Provenance{});
@@ -121,5 +122,6 @@ TEST(EstimationExport, PcaReductionCostIsMeasured) {
   EXPECT_THROW(Export(t.model, {3, 0.9}), ConfigError);
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::exporter

@@ -11,6 +11,7 @@
 
 namespace handpose::exporter {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 using prediction::NetworkKind;
 
@@ -92,5 +93,6 @@ TEST(GraspExport, TemplatesFromToml) {
   EXPECT_THROW(ReadGraspTemplates(dir / "missing.toml", t.weights.class_names), InputError);
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::exporter

@@ -15,6 +15,7 @@
 
 namespace handpose::exporter {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 void CheckEncoder(estimation::Encoding encoding) {
   REQUIRE_ONNXRUNTIME_NODE();
@@ -65,5 +66,6 @@ TEST(OnnxClient, QuadraticEncoderInOnnxRuntime) { CheckEncoder(estimation::Encod
 TEST(OnnxClient, LinearEncoderInOnnxRuntime) { CheckEncoder(estimation::Encoding::kLinear); }
 TEST(OnnxClient, CubicEncoderInOnnxRuntime) { CheckEncoder(estimation::Encoding::kCubic); }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::exporter

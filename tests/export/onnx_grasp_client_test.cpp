@@ -10,6 +10,7 @@
 
 namespace handpose::exporter {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 using prediction::NetworkKind;
 
@@ -54,5 +55,6 @@ INSTANTIATE_TEST_SUITE_P(Networks, OnnxGrasp, ::testing::Values(NetworkKind::kGa
                            return name;
                          });
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::exporter

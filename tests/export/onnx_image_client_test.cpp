@@ -14,6 +14,7 @@
 
 namespace handpose::exporter {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 using prediction::NetworkKind;
 
@@ -204,5 +205,6 @@ TEST(OnnxImage, BackbonesThatDoNotMapAreRefusedNamingTheModule) {
   EXPECT_NE(message("missing.pt").find("missing.pt"), std::string::npos);
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::exporter

@@ -11,6 +11,7 @@
 
 namespace handpose::exporter {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 TEST(PythonClient, CtypesStreamingMatchesTrainingSide) {
 #ifdef HANDPOSE_SANITIZED_BUILD
@@ -61,5 +62,6 @@ TEST(PythonClient, CtypesStreamingMatchesTrainingSide) {
   EXPECT_NE(bad.out.find("frame 17:"), std::string::npos) << bad.out;
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::exporter

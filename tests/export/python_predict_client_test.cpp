@@ -12,6 +12,7 @@
 
 namespace handpose::exporter {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 std::string Csv(const Eigen::MatrixXf& m, const std::vector<int>* first_column = nullptr) {
   std::ostringstream out;
@@ -59,5 +60,6 @@ TEST(PythonPredictClient, CtypesMatchesLibtorch) {
   EXPECT_NE(bad.err.find("broken.hprt"), std::string::npos) << bad.err;
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::exporter

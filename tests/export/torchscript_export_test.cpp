@@ -9,6 +9,7 @@
 
 namespace handpose::exporter {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 using prediction::NetworkKind;
 
@@ -51,5 +52,6 @@ INSTANTIATE_TEST_SUITE_P(Networks, TorchScriptGrasp, ::testing::Values(NetworkKi
                            return name;
                          });
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::exporter

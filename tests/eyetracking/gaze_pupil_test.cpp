@@ -13,6 +13,7 @@
 
 namespace handpose::io {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 namespace fs = std::filesystem;
 
@@ -197,5 +198,6 @@ TEST(PupilGaze, MalformedExports) {
   EXPECT_THROW(ReadGaze(tmp / "other.csv"), InputError);  // not Pupil and no mapping
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::io

@@ -10,6 +10,7 @@
 
 namespace handpose::io {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 namespace fs = std::filesystem;
 
@@ -174,5 +175,6 @@ TEST(GenericGazeCsv, DescriptorDispatchAndErrors) {
   }
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::io

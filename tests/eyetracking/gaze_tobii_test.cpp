@@ -13,6 +13,7 @@
 
 namespace handpose::io {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 namespace fs = std::filesystem;
 
@@ -191,5 +192,6 @@ TEST(TobiiGaze, MalformedStreams) {
   EXPECT_EQ(ReadGaze(tmp / "plain").samples.size(), 100u);
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::io

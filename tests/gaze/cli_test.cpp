@@ -10,6 +10,7 @@
 
 namespace handpose::gaze {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 namespace fs = std::filesystem;
 using testing::RunApp;
@@ -125,5 +126,6 @@ TEST(AnalyzeCli, PrepareVrFromTheDescriptor) {
   EXPECT_NE(r.err.find("handpose.vr_grasp_recording"), std::string::npos) << r.err;
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::gaze

@@ -14,6 +14,7 @@
 
 namespace handpose::gaze {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 constexpr int kGrid = 4, kAnchors = 3, kPerAnchor = 6;  // x y w h obj class
 const double kAnchorPx[kAnchors] = {8, 16, 24};
@@ -147,5 +148,6 @@ TEST(Darknet, BadFilesAreClearErrors) {
   }
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::gaze

@@ -16,6 +16,7 @@
 
 namespace handpose::gaze {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 namespace fs = std::filesystem;
 
 void WriteVideo(const fs::path& path, int width, int height, int frames, double fps) {
@@ -186,5 +187,6 @@ TEST(RecordingDescriptor, GenericCsvThroughItsGazeDescriptor) {
   }
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::gaze

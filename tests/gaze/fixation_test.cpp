@@ -7,6 +7,7 @@
 
 namespace handpose::gaze {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 // 100 Hz. Samples:
 //   0..29   fixation A at (0, 0)            (tiny +-0.02 deg jitter)
@@ -136,5 +137,6 @@ TEST(Fixation, RejectsBadTracesAndMethods) {
   EXPECT_EQ(ParseFixationMethod("ivt"), FixationMethod::kIvt);
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::gaze

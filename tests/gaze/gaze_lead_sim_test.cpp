@@ -15,6 +15,7 @@
 
 namespace handpose::gaze {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 namespace fs = std::filesystem;
 
@@ -69,5 +70,6 @@ TEST(GazeLeadOnSimulatedBottles, DwellOnsetWithinOneFrameOfTheTruth) {
               sum_measured / compared, sum_truth / compared);
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::gaze

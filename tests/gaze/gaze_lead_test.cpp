@@ -12,6 +12,7 @@
 
 namespace handpose::gaze {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 using test::GazeTarget;
 
@@ -161,5 +162,6 @@ TEST(GazeLead, NeedsBoxes) {
   }
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::gaze

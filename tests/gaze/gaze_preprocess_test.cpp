@@ -14,6 +14,7 @@
 
 namespace handpose::gaze {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 using namespace handpose::io;  // the readers and recording types the preprocessing takes
 
@@ -266,5 +267,6 @@ TEST(GazeConfidence, DropLowConfidenceCountsInTheLog) {
   EXPECT_EQ(DropLowConfidence(r, 0.95).samples.size(), 0u);
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::gaze

@@ -13,6 +13,7 @@
 
 namespace handpose::gaze {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 namespace fs = std::filesystem;
 
@@ -327,5 +328,6 @@ TEST(Prepare, VrRejectedGraspsAreLeftOut) {
   EXPECT_EQ(std::count(s.label.begin(), s.label.end(), 4), 0);
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::gaze

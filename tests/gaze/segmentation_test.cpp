@@ -10,6 +10,7 @@
 
 namespace handpose::gaze {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 Image ToImage(const cv::Mat& bgr_or_mask) {
   Image im;
@@ -122,5 +123,6 @@ TEST(Segmentation, BadInputsAreClearErrors) {
   EXPECT_EQ(*MaskCentroid(a), Eigen::Vector2d(0.5, 0));
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::gaze

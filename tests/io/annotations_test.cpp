@@ -8,6 +8,7 @@
 
 namespace handpose::io {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 namespace fs = std::filesystem;
 
@@ -119,5 +120,6 @@ TEST(ObjectBoxes, ReadSortFindAndValidate) {
   ExpectInputError([&] { ReadObjectBoxes(p); }, p, "line 2", "finite number");
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::io

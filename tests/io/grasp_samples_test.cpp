@@ -9,6 +9,7 @@
 
 namespace handpose::io {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 // Two trials (5 and 3 frames) with tiny 2x3 images and 1x2 crops whose bytes encode the row.
 GraspSamples Tiny(bool images, bool vr) {
@@ -179,5 +180,6 @@ TEST(GraspSamples, ReadErrorsNameTheFile) {
   }
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::io

@@ -12,6 +12,7 @@
 
 namespace handpose::io {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 constexpr const char* kKind = "handpose.session";
 
@@ -202,5 +203,6 @@ TEST(H5Writer, UncommittedLeavesNoFile) {
   EXPECT_TRUE(std::filesystem::is_empty(path.parent_path()));
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::io

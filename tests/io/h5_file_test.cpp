@@ -16,6 +16,7 @@
 
 namespace handpose::io {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 constexpr const char* kKind = "handpose.test";
 
@@ -319,5 +320,6 @@ TEST(H5File, WriterRefusesMisuse) {
   EXPECT_THROW(w.WriteVector<double>("late", {1.0}), Error);
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::io

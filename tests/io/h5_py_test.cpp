@@ -14,6 +14,7 @@
 
 namespace handpose::io {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 std::string Script() { return (testing::SourceDir() / "tests/io/h5py_read_check.py").string(); }
 std::string Exact(double v) { return fmt::format("{:.17g}", v); }
@@ -142,5 +143,6 @@ TEST(H5Py, H5ReaderReadsWhatH5pyWrote) {
   EXPECT_THROW(r.ReadVector<std::int8_t>("bool"), InputError);
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::io

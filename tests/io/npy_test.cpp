@@ -11,6 +11,7 @@
 
 namespace handpose::io {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 namespace fs = std::filesystem;
 
@@ -145,5 +146,6 @@ TEST(Npy, MalformedFilesNameTheProblem) {
   EXPECT_THROW(ReadNpy("/nonexistent/handpose/x.npy"), IoError);
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::io

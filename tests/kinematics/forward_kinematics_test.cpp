@@ -23,6 +23,7 @@
 
 namespace handpose::kinematics {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 using ::handpose::testing::SourceDir;
 constexpr double kDeg = std::numbers::pi / 180.0;
@@ -318,5 +319,6 @@ TEST(ForwardKinematics, BadInputThrowsInputError) {
   EXPECT_THROW(PointJacobian(model, data, 0, Eigen::Vector3d::Zero(), point_jacobian), InputError);
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::kinematics

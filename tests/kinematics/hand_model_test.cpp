@@ -13,6 +13,7 @@
 
 namespace handpose::kinematics {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 using ::handpose::testing::SourceDir;
 
@@ -344,5 +345,6 @@ limits_deg = [[-5.0, 110.0]]
   EXPECT_THROW(model.JointIndex("nope"), ConfigError);
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::kinematics

@@ -21,6 +21,7 @@
 
 namespace handpose::io {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 namespace fs = std::filesystem;
 using handpose::testing::TempDir;
@@ -657,5 +658,6 @@ TEST(C3d, RandomCorruptionNeverCrashes) {
   EXPECT_GT(errors, 0);
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::io

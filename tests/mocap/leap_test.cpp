@@ -12,6 +12,7 @@
 
 namespace handpose::io {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 namespace fs = std::filesystem;
 
@@ -186,5 +187,6 @@ TEST(Leap, HandSelectionAndWristFromFile) {
   EXPECT_FALSE(Leap24DVector(rec.frames[0], left).has_value());  // left hand has no wrist or fingers
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::io

@@ -12,6 +12,7 @@
 
 namespace handpose::io {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 namespace fs = std::filesystem;
 using handpose::testing::TempDir;
@@ -109,5 +110,6 @@ TEST(QualisysTsv, ZerosAndEmptiesAreGapsAndBadInputIsNamed) {
   ExpectInputError(read, {"Qualisys header"});
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::io

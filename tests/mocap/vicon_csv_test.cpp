@@ -17,6 +17,7 @@
 
 namespace handpose::io {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 namespace fs = std::filesystem;
 using handpose::testing::TempDir;
@@ -210,5 +211,6 @@ TEST(ViconCsv, ReadMocapDispatches) {
   ExpectInputError([&] { (void)ReadMocap(tmp / "x.bin"); }, {"x.bin", "unknown extension"});
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::io

@@ -12,6 +12,7 @@
 
 namespace handpose::prediction {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 // Writes net_a.pt and net_b.pt (same architecture, other weights; a and b scripted and traced)
 // and ref_a.npy: net_a's output on the preprocessed frames and crops of samples.h5, computed
@@ -167,5 +168,6 @@ TEST(TorchScriptBackbone, TrainsAFrozenHandNetworkAndPredictsThroughTheBackbone)
   EXPECT_THROW(LoadTrainedModel(o.out_dir), InputError);
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::prediction

@@ -15,6 +15,7 @@
 
 namespace handpose::prediction {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 using internal::FusedLstm;
 
@@ -236,5 +237,6 @@ INSTANTIATE_TEST_SUITE_P(Networks, SameCurve,
                            return name;
                          });
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::prediction

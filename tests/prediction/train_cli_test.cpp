@@ -10,6 +10,7 @@
 
 namespace handpose {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 struct Cli : ::testing::Test {
   testing::TempDir tmp;
@@ -84,5 +85,6 @@ TEST_F(Cli, InterruptThenResume) {
   EXPECT_EQ((a - b).cwiseAbs().maxCoeff(), 0.0f);
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose

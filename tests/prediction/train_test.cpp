@@ -11,6 +11,7 @@
 
 namespace handpose::prediction {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 NetworkConfig TinyConfig(NetworkKind kind) {
   NetworkConfig c = DefaultConfig(kind);
@@ -294,5 +295,6 @@ TEST(Config, TomlRoundTripAndPresets) {
   EXPECT_DOUBLE_EQ(LoadConfigFile(testing::SourceDir() / "configs/train/combined-task.toml").learning_rate, 1e-4);
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::prediction

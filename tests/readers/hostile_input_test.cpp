@@ -24,6 +24,7 @@
 
 namespace handpose::io {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 using handpose::testing::ReadText;
 using handpose::testing::TempDir;
@@ -320,5 +321,6 @@ TEST(HostileInput, C3dHeaderCountsEveryFrameWhenTheFirstFrameIsZero) {
   EXPECT_DOUBLE_EQ(back.positions_mm[n - 1](0, 0), n - 1);
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::io

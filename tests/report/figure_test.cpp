@@ -9,6 +9,7 @@
 
 namespace handpose::report {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 TEST(Figure, LineFigureRendersPngOfRequestedSizeAndSvg) {
   testing::TempDir tmp;
@@ -72,5 +73,6 @@ TEST(Figure, PngInfoRejectsNonPng) {
   EXPECT_FALSE(ReadPngInfo(tmp / "a.png").valid);
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::report

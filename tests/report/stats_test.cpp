@@ -12,6 +12,7 @@
 
 namespace handpose::report {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 TEST(Stats, MeanSemMedianByHand) {
   const std::vector<double> x{2, 4, 4, 4, 5, 5, 7, 9};
@@ -66,5 +67,6 @@ TEST(Stats, PairedTTestRejectsMismatchedSizes) {
   EXPECT_THROW(PairedTTest(a, b), handpose::Error);
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::report

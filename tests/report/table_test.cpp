@@ -8,6 +8,7 @@
 
 namespace handpose::report {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 Table Sample() {
   Table t;
@@ -79,5 +80,6 @@ TEST(Table, WritesThreeFiles) {
   EXPECT_EQ(FormatNumber(std::nan(""), 2), "n/a");
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::report

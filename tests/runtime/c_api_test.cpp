@@ -13,6 +13,7 @@
 
 namespace handpose::runtime {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 TEST(CApi, LoadsAndMatchesTheCxxLayer) {
   testing::TempDir dir;
@@ -161,5 +162,6 @@ TEST(CApi, GraspTemplateIsTheStoredPoseOfOneClass) {
   hp_model_free(grasp);
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::runtime

@@ -11,6 +11,7 @@
 
 namespace handpose::runtime {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 TEST(CClient, StreamsFramesLikeTheCxxRuntime) {
   testing::TempDir dir;
@@ -92,5 +93,6 @@ TEST(CClient, StreamsFramesLikeTheCxxRuntime) {
   EXPECT_NE(bad.err.find("checksum mismatch (-6)"), std::string::npos) << bad.err;
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::runtime

@@ -12,6 +12,7 @@
 
 namespace handpose::runtime {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 TEST(CPredictClient, StreamsSamplesLikeTheCxxRuntime) {
   const auto data = test::MakeGraspModel(21, 3, 8, 1, 5, true, false);
@@ -83,5 +84,6 @@ TEST(CPredictClient, StreamsSamplesLikeTheCxxRuntime) {
   EXPECT_NE(bad.err.find("samples.txt"), std::string::npos) << bad.err;
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::runtime

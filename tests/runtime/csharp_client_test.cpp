@@ -27,6 +27,7 @@
 
 namespace handpose::runtime {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 namespace fs = std::filesystem;
 
@@ -658,5 +659,6 @@ TEST(CSharpClient, HandRigMatchesRotationMatrices) {
   EXPECT_NE(r.out.find("layout True True"), std::string::npos) << r.out;
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::runtime

@@ -8,6 +8,7 @@
 #include "testing/testing.hpp"
 
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 TEST(ModelLoadErrors, ADirectoryIsAnIoErrorNamingThePath) {
   handpose::testing::TempDir dir;
@@ -19,4 +20,5 @@ TEST(ModelLoadErrors, ADirectoryIsAnIoErrorNamingThePath) {
   EXPECT_NE(error.find("is a directory"), std::string::npos) << error;
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace

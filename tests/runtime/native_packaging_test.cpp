@@ -13,6 +13,7 @@
 
 namespace handpose::runtime {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 std::vector<std::string> Lines(const std::string& text) {
   std::vector<std::string> lines;
@@ -119,5 +120,6 @@ TEST(NativePackaging, UnityPackageHoldsBindingAndLibrary) {
   }
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::runtime

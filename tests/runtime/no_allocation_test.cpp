@@ -16,6 +16,7 @@
 
 namespace handpose::runtime {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 TEST(NoAllocation, CountingAllocatorSeesAllocations) {
   const long before = ::handpose::testing::AllocationCount();
@@ -93,5 +94,6 @@ TEST(NoAllocation, StreamingPredictionAllocatesNothing) {
   hp_model_free(model);
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::runtime

@@ -13,6 +13,7 @@
 
 namespace handpose::runtime {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 std::vector<unsigned char> ValidFile() { return Serialize(test::MakeModel(3, 50).ToFile()); }
 
@@ -198,5 +199,6 @@ TEST(RuntimeFile, MissingFileIsAnIoError) {
   }
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::runtime

@@ -12,6 +12,7 @@
 
 namespace handpose::runtime {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 std::shared_ptr<const EstimationModel> Model(int db = 400, int degree = 2) {
   return std::make_shared<const EstimationModel>(test::MakeModel(7, db, degree));
@@ -225,5 +226,6 @@ TEST(StreamingEstimator, InstancesSharingAModelAreIndependentAcrossThreads) {
   for (const auto& r : results) EXPECT_EQ(r, sequential);
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::runtime

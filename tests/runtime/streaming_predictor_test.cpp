@@ -15,6 +15,7 @@
 
 namespace handpose::runtime {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 constexpr double kTol = 1e-5;
 
@@ -247,5 +248,6 @@ TEST(StreamingPredictor, FuzzedFilesNeverCrash) {
   EXPECT_GT(rejected, 1000);
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::runtime

@@ -11,6 +11,7 @@
 
 namespace handpose::sync {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 using handpose::testing::RunApp;
 using handpose::testing::TempDir;
@@ -102,5 +103,6 @@ TEST(SyncCli, MissingFilesAndNonOverlapFail) {
   EXPECT_NE(r.err.find("did you mean 'max_offset_s'?"), std::string::npos) << r.err;
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::sync

@@ -9,6 +9,7 @@
 
 namespace handpose::sync {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 TEST(CountSignal, HoldsFromHalfAPeriodBeforeEachSample) {
   // Samples every 10 ms; the change at 30 ms starts at 25 ms.
@@ -166,5 +167,6 @@ TEST(FitClock, RecoversDriftOnALongSignal) {
   EXPECT_GT(fit.windows_used, 20);
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::sync

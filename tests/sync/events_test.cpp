@@ -10,6 +10,7 @@
 
 namespace handpose::sync {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 TEST(MocapContactEvents, InterpolatedCrossingsAndHysteresis) {
   // 100 Hz, linear ramps: 2.0 cm at t = 0 down to 0 at t = 0.2 s, rest,
@@ -119,5 +120,6 @@ TEST(FitClockToEvents, NoisyWithinStandardErrorsAndRefusesTooFew) {
   EXPECT_DOUBLE_EQ(g.offset_s, -2.48);
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::sync

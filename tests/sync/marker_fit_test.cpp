@@ -16,6 +16,7 @@
 
 namespace handpose::sync {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 using handpose::testing::TempDir;
 
@@ -196,5 +197,6 @@ TEST(MarkerFit, FitsTheDfkiGloveRecording) {
   EXPECT_LT(max_jump_mm, 30.0);  // 100 Hz: no frame-to-frame flips of the solution
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::sync

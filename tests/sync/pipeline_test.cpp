@@ -13,6 +13,7 @@
 
 namespace handpose::sync {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 using handpose::testing::TempDir;
 
@@ -286,5 +287,6 @@ TEST(SyncPipeline, NonOverlappingAndAmbiguousAreRefused) {
   }
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::sync

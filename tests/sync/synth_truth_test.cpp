@@ -26,6 +26,7 @@
 
 namespace handpose::sync {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 using handpose::testing::ReadText;
 using handpose::testing::TempDir;
@@ -248,5 +249,6 @@ TEST(SyncAgainstSynthTruth, MainJobScaleOverSeedsAndOffsets) {
   EXPECT_GE(supported, 4);
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::sync

@@ -12,6 +12,7 @@
 
 namespace handpose::sync {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 // A quadratic path u(t) = a + b t + c t^2 per axis: Catmull-Rom reproduces quadratics, and
 // a least-squares slope of symmetric frames is the derivative at their centre.
@@ -134,5 +135,6 @@ TEST(Trajectory, RefusesWithoutMotionAndKeepsTheStart) {
   EXPECT_FALSE(FitClockToTrajectories(s.paths, {}, 1.0, 0.0, 0.0, Eigen::Vector2d::Zero(), {}).ok);
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::sync

@@ -8,6 +8,7 @@
 
 namespace handpose::sync {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 TEST(Trials, PausesWithoutContactSplitAtTheirMiddle) {
   // 60 Hz rows: touching 0-1 s, a 0.3 s dropout-like pause, touching to 2 s, a 1 s pause, touching 3-4 s.
@@ -75,5 +76,6 @@ TEST(Trials, DescriptorTableIsParsedAndChecked) {
   fails("[sync]\ntrial_gap_s = -1\n", "trial_gap_s");
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::sync

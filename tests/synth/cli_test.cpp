@@ -9,6 +9,7 @@
 
 namespace handpose::synth {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 namespace fs = std::filesystem;
 using handpose::testing::RunApp;
@@ -65,5 +66,6 @@ TEST(SynthCli, UnwritableOutIsARuntimeError) {
   EXPECT_FALSE(fs::exists(out));
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::synth

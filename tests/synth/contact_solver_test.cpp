@@ -16,6 +16,7 @@
 
 namespace handpose::synth {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 using kinematics::kNumFingers;
 
@@ -131,5 +132,6 @@ TEST_F(ContactSolverTest, RejectsBadPriorSd) {
   EXPECT_THROW(ContactSolver(model_, sd), ConfigError);
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::synth

@@ -20,6 +20,7 @@
 
 namespace handpose::synth {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 using kinematics::kNumFingers;
 namespace fs = std::filesystem;
@@ -452,5 +453,6 @@ TEST(EstimationOptionsTest, BadOptionsAreUsageErrors) {
   EXPECT_THROW(ParseTouchFormat("osc"), UsageError);
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::synth

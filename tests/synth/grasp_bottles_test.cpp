@@ -21,6 +21,7 @@
 
 namespace handpose {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 namespace fs = std::filesystem;
 using synth::GraspExperiment;
@@ -335,5 +336,6 @@ TEST(BottlesParams, UnknownKeyIsAConfigErrorNamingTheKey) {
   EXPECT_THROW(synth::SimulateGrasp(o, dir / "out", Provenance{}), UsageError);
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose

@@ -22,6 +22,7 @@
 
 namespace handpose {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 namespace fs = std::filesystem;
 
@@ -217,5 +218,6 @@ TEST(GraspCli, RealBinaryExitCodes) {
   EXPECT_EQ(testing::RunApp("handpose-synth", {"grasp", "--experiment", "vr"}).exit_code, 2);  // no --out
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose

@@ -13,6 +13,7 @@
 
 namespace handpose {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 TEST(GraspWriters, NpyReadsBackWithIoAndNumpy) {
   testing::TempDir dir;
@@ -153,5 +154,6 @@ print(len(frames), im.size[0], im.size[1], *im.getpixel((40, 10)))
   EXPECT_NEAR(pb, rgb[3 * (10 * w + 40) + 2], 3);
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose

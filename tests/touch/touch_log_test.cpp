@@ -11,6 +11,7 @@
 
 namespace handpose::io {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 using ::handpose::testing::TempDir;
 using ::handpose::testing::WriteText;
@@ -277,5 +278,6 @@ TEST(TouchCsv, MissingFileIsAnIoError) {
   EXPECT_THROW(ReadTouchCsv(dir / "absent.csv", DeviceGeometry::IPad2()), IoError);
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::io

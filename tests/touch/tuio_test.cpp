@@ -18,6 +18,7 @@
 
 namespace handpose::io {
 namespace {
+namespace HANDPOSE_TEST_FILE_ID {
 
 using ::handpose::testing::DebianPython;
 using ::handpose::testing::FixturesDir;
@@ -535,5 +536,6 @@ TEST(TuioMalformed, BackwardTimesFailLateFramesAreDropped) {
   EXPECT_EQ(log.frames.size(), 5u);
 }
 
+}  // namespace HANDPOSE_TEST_FILE_ID
 }  // namespace
 }  // namespace handpose::io
