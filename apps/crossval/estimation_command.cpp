@@ -34,7 +34,7 @@ void Summarise(const json& r, const std::vector<std::string>& methods, json* sum
   for (const auto& f : r["findings"]) (*summary)["findings"].push_back({{"finding", f["finding"]}, {"reproduced", f["reproduced"]}});
 }
 
-void Run(EstimationCli& cli, cli::RunContext& ctx) {
+void RunEstimationCommand(EstimationCli& cli, cli::RunContext& ctx) {
   experiment::EstimationOptions o = cli.options;
   TakeContext(ctx, &o);
   cli::CheckOutputFolder(o.report, "--report");
@@ -75,7 +75,7 @@ cli::CommandSpec EstimationCommand() {
     AddFoldOptions(app, &cli.fold, &cli.options.jobs);
     AddSubmitOptions(app, &cli.submit);
   };
-  spec.run = [](cli::RunContext& ctx) { Run(cli, ctx); };
+  spec.run = [](cli::RunContext& ctx) { RunEstimationCommand(cli, ctx); };
   return spec;
 }
 

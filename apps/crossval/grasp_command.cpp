@@ -14,7 +14,7 @@ struct GraspCli {
   bool no_figures = false;
 };
 
-void Run(GraspCli& cli, cli::RunContext& ctx) {
+void RunGraspCommand(GraspCli& cli, cli::RunContext& ctx) {
   experiment::GraspOptions o = cli.options;
   TakeContext(ctx, &o);
   cli::CheckOutputFolder(o.report, "--report");
@@ -70,7 +70,7 @@ cli::CommandSpec GraspCommand() {
     AddFoldOptions(app, &cli.fold, &cli.options.jobs);
     AddSubmitOptions(app, &cli.submit);
   };
-  spec.run = [](cli::RunContext& ctx) { Run(cli, ctx); };
+  spec.run = [](cli::RunContext& ctx) { RunGraspCommand(cli, ctx); };
   return spec;
 }
 

@@ -15,7 +15,7 @@ struct MergeCli {
   bool no_figures = false, allow_incomplete = false;
 };
 
-void Run(const MergeCli& cli, cli::RunContext& ctx) {
+void RunMergeCommand(const MergeCli& cli, cli::RunContext& ctx) {
   experiment::MergeOptions o;
   for (const auto& d : cli.fold_dirs) {
     if (!fs::is_directory(d)) throw InputError::At(d, "", "a fold folder (REPORT/folds/fold-NN-NAME with its DONE marker)", "a file");
@@ -66,7 +66,7 @@ cli::CommandSpec MergeCommand() {
     app.add_option("--thesis-table", cli.thesis_table, "Thesis table to compare with (default: the run's)");
     app.add_flag("--no-figures", cli.no_figures, "Tables and results.json only (no gnuplot needed)");
   };
-  spec.run = [](cli::RunContext& ctx) { Run(cli, ctx); };
+  spec.run = [](cli::RunContext& ctx) { RunMergeCommand(cli, ctx); };
   return spec;
 }
 

@@ -18,7 +18,7 @@ struct PlanCli {
   CLI::App* estimation_app = nullptr;
 };
 
-void Run(PlanCli& cli, cli::RunContext& ctx) {
+void RunPlanCommand(PlanCli& cli, cli::RunContext& ctx) {
   experiment::Plan plan;
   if (cli.grasp_app->parsed()) {
     experiment::GraspOptions o = cli.grasp;
@@ -67,7 +67,7 @@ cli::CommandSpec PlanCommand() {
     cli.estimation_app->fallthrough();
     AddEstimationOptions(*cli.estimation_app, &cli.estimation);
   };
-  spec.run = [](cli::RunContext& ctx) { Run(cli, ctx); };
+  spec.run = [](cli::RunContext& ctx) { RunPlanCommand(cli, ctx); };
   return spec;
 }
 

@@ -11,6 +11,10 @@ handpose_add_library(estimation
 # still runs on baseline x86-64.
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64" AND CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/quadratic_kernel_avx2.cpp
-                              PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma")
+                              PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma" SKIP_UNITY_BUILD_INCLUSION ON)
   target_compile_definitions(handpose_estimation PRIVATE HANDPOSE_ESTIMATION_AVX2_KERNEL=1)
 endif()
+# Its nanoflann adaptor types live in the anonymous namespace and are members of the
+# public class's pimpl; inside a unity batch GCC sees the file as a header and reports
+# -Wsubobject-linkage for that, which it rightly does not for a file compiled on its own.
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/nearest_neighbour.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)

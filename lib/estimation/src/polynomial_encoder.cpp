@@ -86,7 +86,7 @@ class LinearResidual final : public ceres::CostFunction {
   double target_;
 };
 
-double MedianOf(std::vector<double> v) {
+double UpperMedian(std::vector<double> v) {
   if (v.empty()) return 0.0;
   const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
   std::nth_element(v.begin(), mid, v.end());
@@ -104,7 +104,7 @@ void RobustRefine(const Eigen::MatrixXd& design, const Eigen::MatrixXd& targets,
     const Eigen::VectorXd residual = psi * w - targets.col(d);
     std::vector<double> abs_res(residual.size());
     for (Eigen::Index i = 0; i < residual.size(); ++i) abs_res[i] = std::abs(residual[i]);
-    const double sigma = 1.4826 * MedianOf(abs_res);
+    const double sigma = 1.4826 * UpperMedian(abs_res);
     if (!(sigma > 0)) continue;  // exact fit: nothing for a robust loss to down-weight
     ceres::Problem::Options problem_options;
     problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;

@@ -5,11 +5,9 @@
 #include <fmt/format.h>
 
 #include "handpose/core/error.hpp"
+#include "samples_source.hpp"
 
 namespace handpose::eval {
-namespace {
-std::string SourceOf(const io::GraspSamples& s) { return s.source.empty() ? "<memory>" : s.source; }
-}  // namespace
 
 Eigen::MatrixXd CentroidFeatures(const io::GraspSamples& s, int window) {
   const Eigen::Index n = s.size();

@@ -11,12 +11,12 @@
 #include "handpose/core/error.hpp"
 #include "handpose/eval/coclustering.hpp"
 #include "handpose/io/formats.hpp"
+#include "samples_source.hpp"
 
 namespace handpose::eval {
 namespace {
 using nlohmann::json;
 constexpr const char* kGroupingFormat = io::kClassGroupingFormat;
-std::string SourceOf(const io::GraspSamples& s) { return s.source.empty() ? "<memory>" : s.source; }
 
 // New label of every old label; rows whose new label is < 0 are dropped.
 io::GraspSamples Relabel(const io::GraspSamples& s, const std::vector<int>& new_label, std::vector<std::string> new_names) {

@@ -8,12 +8,10 @@
 
 #include "handpose/core/error.hpp"
 #include "handpose/core/units.hpp"
+#include "samples_source.hpp"
 
 namespace handpose::eval {
 namespace {
-
-
-std::string SourceOf(const io::GraspSamples& s) { return s.source.empty() ? "<memory>" : s.source; }
 
 std::size_t U(std::int64_t i) { return static_cast<std::size_t>(i); }
 

@@ -11,6 +11,7 @@
 #include "handpose/core/error.hpp"
 #include "handpose/core/rng.hpp"
 #include "handpose/io/formats.hpp"
+#include "samples_source.hpp"
 
 namespace handpose::eval {
 namespace {
@@ -20,7 +21,6 @@ using nlohmann::json;
 using io::kFoldsFormat;
 using io::kFoldsVersion;
 
-std::string SourceOf(const io::GraspSamples& s) { return s.source.empty() ? "<memory>" : s.source; }
 
 // Trials that have at least one frame, in trial-index order.
 std::vector<io::TrialSpan> NonEmptySpans(const io::GraspSamples& s) {

@@ -33,7 +33,7 @@ constexpr int kFoldFormatVersion = io::kEstimationFoldVersion;
 constexpr const char* kModes[] = {estimation::kLabelsGiven, estimation::kLabelsEstimated, estimation::kLabelsStreaming};
 
 // JSON keeps every finite double exactly (shortest round-trip form); the rest as text.
-json Num(double v) { return std::isfinite(v) ? json(v) : json(fmt::format("{}", v)); }
+json JsonNumber(double v) { return std::isfinite(v) ? json(v) : json(fmt::format("{}", v)); }
 double NumFrom(const json& j) { return j.is_string() ? std::stod(j.get<std::string>()) : j.get<double>(); }
 
 json IntMap(const std::map<int, int>& m) {
@@ -192,8 +192,8 @@ void WriteFold(const fs::path& dir, const internal::EstimationFold& fold, const 
   info["skipped_combination_frames"] = IntMap(r.skipped_combination_frames);
   info["methods"] = json::array();
   for (const auto& m : r.methods) {
-    json jm = {{"name", m.name}, {"time_per_pose_ms", Num(m.time_per_pose_ms)},
-               {"time_per_frame_labelling_ms", Num(m.time_per_frame_labelling_ms)}, {"relabels_streaming", m.relabels_streaming},
+    json jm = {{"name", m.name}, {"time_per_pose_ms", JsonNumber(m.time_per_pose_ms)},
+               {"time_per_frame_labelling_ms", JsonNumber(m.time_per_frame_labelling_ms)}, {"relabels_streaming", m.relabels_streaming},
                {"modes", json::array()}};
     for (const auto& [mode, mr] : m.modes) jm["modes"].push_back(mode);
     info["methods"].push_back(jm);
@@ -201,16 +201,16 @@ void WriteFold(const fs::path& dir, const internal::EstimationFold& fold, const 
   info["fit_summaries"] = json::object();
   for (const auto& [name, s] : r.fit_summaries) {
     json rmse = json::array();
-    for (Eigen::Index i = 0; i < s.train_rmse.size(); ++i) rmse.push_back(Num(s.train_rmse[i]));
+    for (Eigen::Index i = 0; i < s.train_rmse.size(); ++i) rmse.push_back(JsonNumber(s.train_rmse[i]));
     info["fit_summaries"][name] = {{"num_samples", s.num_samples}, {"num_features", s.num_features}, {"numerical_rank", s.numerical_rank},
-                                   {"condition_number", Num(s.condition_number)}, {"train_rmse", rmse}, {"fit_seconds", Num(s.fit_s)}};
+                                   {"condition_number", JsonNumber(s.condition_number)}, {"train_rmse", rmse}, {"fit_seconds", JsonNumber(s.fit_s)}};
   }
   info["holdout"] = json::object();
   for (const auto& [name, h] : r.holdout)
-    info["holdout"][name] = {{"train_frames", h.train_frames}, {"holdout_frames", h.holdout_frames}, {"wrist_cm", Num(h.wrist_cm)},
-                             {"joint_angle_deg", Num(h.joint_angle_deg)}};
+    info["holdout"][name] = {{"train_frames", h.train_frames}, {"holdout_frames", h.holdout_frames}, {"wrist_cm", JsonNumber(h.wrist_cm)},
+                             {"joint_angle_deg", JsonNumber(h.joint_angle_deg)}};
   info["explained_variance"] = json::object();
-  for (const auto& [k, v] : r.explained_variance) info["explained_variance"][std::to_string(k)] = Num(v);
+  for (const auto& [k, v] : r.explained_variance) info["explained_variance"][std::to_string(k)] = JsonNumber(v);
   WriteFileAtomic(dir / "fold.json", info.dump(2) + "\n");
   WriteFileAtomic(dir / eval::kFoldDoneMarker, fold.name + "\n");
 }

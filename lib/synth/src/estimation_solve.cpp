@@ -54,7 +54,7 @@ struct Sample {
   int touch = -1;
 };
 
-struct Context {
+struct SolveContext {
   const SessionPlan& plan;
   const kinematics::HandModel& model;
   const SynergyModel& syn;
@@ -165,7 +165,7 @@ struct EpisodeOutput {
 };
 
 // Solves every sample an episode owns, in time order, each warm-started from the last.
-EpisodeOutput SolveEpisode(const Context& ctx, std::size_t e, const std::vector<Sample>& samples, std::size_t begin,
+EpisodeOutput SolveEpisode(const SolveContext& ctx, std::size_t e, const std::vector<Sample>& samples, std::size_t begin,
                            std::size_t end, ContactSolver* solver, SolvedSession* out,
                            const std::vector<std::vector<int>>& interval_ids) {
   const SessionPlan& plan = ctx.plan;
@@ -377,7 +377,7 @@ SolvedSession SolveSession(const SessionPlan& plan, const kinematics::HandModel&
   const double t1 = (samples.empty() ? 0.0 : samples.back().t) + 0.1;
   Rng process_rng = Rng::Derive(seed, plan.process_stream);
   const OuGrid processes(t0, t1, 1.0 / kMocapRateHz, sd, tau, &process_rng);
-  const Context ctx{plan, model, syn, processes, ns};
+  const SolveContext ctx{plan, model, syn, processes, ns};
 
   // ---- episodes own contiguous runs of samples ----
   std::vector<std::size_t> first(plan.episodes.size() + 1, 0);

@@ -13,7 +13,6 @@
 namespace handpose::synth::grasp {
 namespace {
 
-constexpr double kPi = std::numbers::pi;
 
 kinematics::Pose FingerPose(const kinematics::HandModel& model, const std::map<std::string, double>& deg,
                             const std::string& where) {
@@ -187,10 +186,10 @@ class Builder {
     Eigen::Isometry3d out = Eigen::Isometry3d::Identity();
     const ObjectParams& o = Obj(slot);
     if (s == State::kLying) {
-      out.linear() = Eigen::AngleAxisd(0.5 * kPi, Eigen::Vector3d::UnitY()).toRotationMatrix();
+      out.linear() = Eigen::AngleAxisd(0.5 * std::numbers::pi, Eigen::Vector3d::UnitY()).toRotationMatrix();
       out.translation() = base + Eigen::Vector3d(-0.5 * ObjectHeight(o), 0, o.body_radius_cm);
     } else if (s == State::kUpsideDown) {
-      out.linear() = Eigen::AngleAxisd(kPi, Eigen::Vector3d::UnitX()).toRotationMatrix();
+      out.linear() = Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitX()).toRotationMatrix();
       out.translation() = base + Eigen::Vector3d(0, 0, ObjectHeight(o));
     } else {
       out.translation() = base;
@@ -217,7 +216,7 @@ class Builder {
     if (vr) {  // the object is reset programmatically at the start of each grasp
       Eigen::Isometry3d start = homes_[static_cast<std::size_t>(slot)];
       if (g.reset_offset_cm > 0) {
-        const double a = rng_.Uniform(0, 2 * kPi);
+        const double a = rng_.Uniform(0, 2 * std::numbers::pi);
         start.translation() += g.reset_offset_cm * Eigen::Vector3d(std::cos(a), std::sin(a), 0);
       }
       PoseSegment s;
@@ -261,7 +260,7 @@ class Builder {
       transport = g.transport.empty() ? task.transport : g.transport;
       const Eigen::Vector3d ground = homes_[static_cast<std::size_t>(slot)].translation();
       if (transport == "in_place") {
-        dest.linear() = Eigen::AngleAxisd(rng_.Uniform(0.5, 1.5) * kPi, Eigen::Vector3d::UnitZ()) * obj0.linear();
+        dest.linear() = Eigen::AngleAxisd(rng_.Uniform(0.5, 1.5) * std::numbers::pi, Eigen::Vector3d::UnitZ()) * obj0.linear();
         arc = 0.5;
       } else if (transport == "swap" || transport == "move_closer") {
         // Toggle between the home row and a second row, so bottles stay on the table.
@@ -543,7 +542,7 @@ HeadTrack BuildHead(const GraspParams& p, const Timeline& tl, Rng& rng) {
   const Eigen::Vector2d base(0.0, p.camera_pitch_deg * kRadPerDeg);
   const Eigen::Vector2d base_look = base;
   double ph[6];
-  for (double& v : ph) v = rng.Uniform(0, 2 * kPi);
+  for (double& v : ph) v = rng.Uniform(0, 2 * std::numbers::pi);
   const double sway = p.head_sway_deg * kRadPerDeg;
   Eigen::Vector2d state = base;
   std::size_t ev = 0;
@@ -558,10 +557,10 @@ HeadTrack BuildHead(const GraspParams& p, const Timeline& tl, Rng& rng) {
       target = base + p.head_follow * (yp - base_look);
     }
     state += k * (target - state);
-    const Eigen::Vector2d s(sway * (0.6 * std::sin(0.31 * 2 * kPi * t + ph[0]) + 0.4 * std::sin(0.83 * 2 * kPi * t + ph[1])),
-                            sway * (0.6 * std::sin(0.23 * 2 * kPi * t + ph[2]) + 0.4 * std::sin(0.71 * 2 * kPi * t + ph[3])));
+    const Eigen::Vector2d s(sway * (0.6 * std::sin(0.31 * 2 * std::numbers::pi * t + ph[0]) + 0.4 * std::sin(0.83 * 2 * std::numbers::pi * t + ph[1])),
+                            sway * (0.6 * std::sin(0.23 * 2 * std::numbers::pi * t + ph[2]) + 0.4 * std::sin(0.71 * 2 * std::numbers::pi * t + ph[3])));
     h.yaw_pitch.push_back(state + s);
-    h.position.push_back(p.eye_cm + Eigen::Vector3d(0.4 * std::sin(0.2 * 2 * kPi * t + ph[4]), 0.4 * std::sin(0.17 * 2 * kPi * t + ph[5]), 0));
+    h.position.push_back(p.eye_cm + Eigen::Vector3d(0.4 * std::sin(0.2 * 2 * std::numbers::pi * t + ph[4]), 0.4 * std::sin(0.17 * 2 * std::numbers::pi * t + ph[5]), 0));
   }
   return h;
 }
