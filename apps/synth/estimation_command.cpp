@@ -12,7 +12,7 @@
 namespace handpose::apps {
 namespace {
 
-struct Options {
+struct EstimationCommandOptions {
   std::string out;
   double scale = 1.0;
   std::optional<double> offset_s;
@@ -26,7 +26,7 @@ bool IsPath(const std::string& s) {
   return s.find('/') != std::string::npos || (s.size() > 5 && s.compare(s.size() - 5, 5, ".toml") == 0);
 }
 
-void Run(const Options& o, cli::RunContext& ctx) {
+void RunEstimationCommand(const EstimationCommandOptions& o, cli::RunContext& ctx) {
   synth::EstimationOptions options;
   options.seed = ctx.common().seed;
   options.scale = o.scale;
@@ -64,7 +64,7 @@ void Run(const Options& o, cli::RunContext& ctx) {
 }  // namespace
 
 cli::CommandSpec EstimationCommand() {
-  auto options = std::make_shared<Options>();
+  auto options = std::make_shared<EstimationCommandOptions>();
   cli::CommandSpec spec;
   spec.name = "estimation";
   spec.summary = "Simulate the estimation experiment's Vicon + iPad sessions (train, test) with ground truth.";
@@ -94,7 +94,7 @@ cli::CommandSpec EstimationCommand() {
   };
   spec.run = [options](cli::RunContext& ctx) {
     cli::CheckOutputFolder(options->out);
-    Run(*options, ctx);
+    RunEstimationCommand(*options, ctx);
   };
   return spec;
 }

@@ -8,7 +8,7 @@
 namespace handpose::apps {
 namespace {
 
-struct Options {
+struct GraspCommandOptions {
   std::string experiment;
   std::string out;
   double scale = 1.0;
@@ -18,7 +18,7 @@ struct Options {
   bool no_video = false;
 };
 
-void Run(const Options& o, cli::RunContext& ctx) {
+void RunGraspCommand(const GraspCommandOptions& o, cli::RunContext& ctx) {
   synth::GraspOptions options;
   options.experiment = synth::ParseGraspExperiment(o.experiment);
   options.seed = ctx.common().seed;
@@ -51,7 +51,7 @@ void Run(const Options& o, cli::RunContext& ctx) {
 }  // namespace
 
 cli::CommandSpec GraspCommand() {
-  auto options = std::make_shared<Options>();
+  auto options = std::make_shared<GraspCommandOptions>();
   cli::CommandSpec spec;
   spec.name = "grasp";
   spec.summary = "Simulate the grasp-prediction experiments (bottles, stick, tasks, vr) with ground truth.";
@@ -81,7 +81,7 @@ cli::CommandSpec GraspCommand() {
   };
   spec.run = [options](cli::RunContext& ctx) {
     cli::CheckOutputFolder(options->out);
-    Run(*options, ctx);
+    RunGraspCommand(*options, ctx);
   };
   return spec;
 }
