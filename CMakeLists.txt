@@ -16,7 +16,7 @@ option(HANDPOSE_UNITY_BUILD "Compile each library's sources as unity batches (fa
 # per file) and those whose files share no file-local names; docs/build.md has the measurements.
 set(HANDPOSE_UNITY_TARGETS handpose_core handpose_kinematics handpose_cli handpose_report
   handpose_io handpose_mocap handpose_touch handpose_eyetracking handpose_sync handpose_prediction handpose_export
-  handpose_estimation handpose_eval handpose_gaze handpose_synth handpose_experiment
+  handpose_estimation handpose_eval handpose_gaze handpose_synth handpose_experiment handpose_runtime_objects
   handpose-analyze handpose-crossval handpose-export handpose-fit handpose-sync handpose-synth handpose-train)
 option(HANDPOSE_PCH "Precompile the heavy third-party headers of the test executables" ON)
 set(HANDPOSE_SANITIZERS "" CACHE STRING "Semicolon list of sanitizers, e.g. address;undefined")

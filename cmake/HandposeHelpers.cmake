@@ -28,7 +28,7 @@ endfunction()
 # HANDPOSE_UNITY_BUILD=OFF restores one object per source, e.g. to find an error's file faster.
 # Only the targets in HANDPOSE_UNITY_TARGETS (top-level CMakeLists.txt): a unity batch puts
 # several files in one translation unit, so file-local helpers with the same name in two
-# files of a target (lib/mocap's ParseDouble, lib/runtime's Bad, ...) would collide.
+# files of a target (two helpers named ParseDouble, ...) would collide.
 function(handpose_speed_up_build target)
   if(HANDPOSE_UNITY_BUILD AND target IN_LIST HANDPOSE_UNITY_TARGETS)
     set_target_properties(${target} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 16)

@@ -38,6 +38,7 @@ target_include_directories(handpose_runtime_objects
   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(handpose_runtime_objects PUBLIC Eigen3::Eigen)
 handpose_set_warnings(handpose_runtime_objects)
+handpose_speed_up_build(handpose_runtime_objects)
 
 add_library(handpose_runtime STATIC $<TARGET_OBJECTS:handpose_runtime_objects>)
 add_library(handpose::runtime ALIAS handpose_runtime)

@@ -3,6 +3,8 @@
 #include <cmath>
 #include <numbers>
 
+#include "model_records.hpp"
+
 namespace handpose::runtime {
 
 double WrapAngleRad(double a) {
@@ -87,15 +89,6 @@ Eigen::MatrixXd FromRowMajor(const std::vector<double>& v, std::uint64_t rows, s
 }
 
 std::vector<double> ToStd(const Eigen::VectorXd& v) { return {v.data(), v.data() + v.size()}; }
-
-[[noreturn]] void Bad(const RuntimeFile& f, const std::string& record, const std::string& expected, const std::string& got) {
-  throw RuntimeError(Status::kFormat, f.source + ": record " + record + ": expected " + expected + ", got " + got);
-}
-
-const std::string& OneString(const RuntimeFile& f, const std::string& name) {
-  const Record& r = f.Get(name, DType::kStrings, {1});
-  return r.strings[0];
-}
 
 double Scalar(const RuntimeFile& f, const std::string& name) {
   const double v = f.Get(name, DType::kF64, {}).f64[0];

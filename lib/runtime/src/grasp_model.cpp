@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "model_records.hpp"
+
 namespace handpose::runtime {
 
 namespace {
@@ -10,22 +12,14 @@ constexpr int kMaxLayers = 8;
 constexpr int kMaxWidth = 4096;
 constexpr int kMaxWindow = 100000;
 
-[[noreturn]] void Bad(const RuntimeFile& f, const std::string& record, const std::string& expected, const std::string& got) {
-  throw RuntimeError(Status::kFormat, f.source + ": record " + record + ": expected " + expected + ", got " + got);
-}
-
-const std::string& OneString(const RuntimeFile& f, const std::string& name) {
-  return f.Get(name, DType::kStrings, {1}).strings[0];
-}
-
 std::int64_t Int(const RuntimeFile& f, const std::string& name, std::int64_t lo, std::int64_t hi) {
   const std::int64_t v = f.Get(name, DType::kI64, {}).i64[0];
   if (v < lo || v > hi) Bad(f, name, std::to_string(lo) + ".." + std::to_string(hi), std::to_string(v));
   return v;
 }
 
-std::vector<float> RowMajor(const MatrixRf& m) { return {m.data(), m.data() + m.size()}; }
-std::vector<float> ToStd(const Eigen::VectorXf& v) { return {v.data(), v.data() + v.size()}; }
+std::vector<float> FloatsRowMajor(const MatrixRf& m) { return {m.data(), m.data() + m.size()}; }
+std::vector<float> FloatsOf(const Eigen::VectorXf& v) { return {v.data(), v.data() + v.size()}; }
 std::uint64_t U(Eigen::Index n) { return static_cast<std::uint64_t>(n); }
 
 MatrixRf Matrix(const RuntimeFile& f, const std::string& name, std::uint64_t rows, std::uint64_t cols) {
@@ -54,8 +48,8 @@ RuntimeFile GraspModelData::ToFile() const {
   f.Put("network", std::vector<std::string>{network});
   f.Put("classes/names", class_names);
   f.Put("input/channel_names", channel_names);
-  f.Put("input/mean", ToStd(mean), {U(mean.size())});
-  f.Put("input/std", ToStd(stddev), {U(stddev.size())});
+  f.Put("input/mean", FloatsOf(mean), {U(mean.size())});
+  f.Put("input/std", FloatsOf(stddev), {U(stddev.size())});
   f.Put("input/valid_channel", std::vector<std::int64_t>{valid_channel}, {});
   f.Put("window/length", std::vector<std::int64_t>{sequence_length}, {});
   f.Put("lstm/layers", std::vector<std::int64_t>{static_cast<std::int64_t>(lstm.size())}, {});
@@ -63,16 +57,16 @@ RuntimeFile GraspModelData::ToFile() const {
   for (std::size_t l = 0; l < lstm.size(); ++l) {
     const auto& L = lstm[l];
     const std::string p = Layer(static_cast<int>(l));
-    f.Put(p + "w_ih", RowMajor(L.w_ih), {U(L.w_ih.rows()), U(L.w_ih.cols())});
-    f.Put(p + "w_hh", RowMajor(L.w_hh), {U(L.w_hh.rows()), U(L.w_hh.cols())});
-    f.Put(p + "b_ih", ToStd(L.b_ih), {U(L.b_ih.size())});
-    f.Put(p + "b_hh", ToStd(L.b_hh), {U(L.b_hh.size())});
+    f.Put(p + "w_ih", FloatsRowMajor(L.w_ih), {U(L.w_ih.rows()), U(L.w_ih.cols())});
+    f.Put(p + "w_hh", FloatsRowMajor(L.w_hh), {U(L.w_hh.rows()), U(L.w_hh.cols())});
+    f.Put(p + "b_ih", FloatsOf(L.b_ih), {U(L.b_ih.size())});
+    f.Put(p + "b_hh", FloatsOf(L.b_hh), {U(L.b_hh.size())});
   }
   f.Put("dense/layers", std::vector<std::int64_t>{static_cast<std::int64_t>(dense.size())}, {});
   for (std::size_t l = 0; l < dense.size(); ++l) {
     const std::string p = Dense(static_cast<int>(l));
-    f.Put(p + "weight", RowMajor(dense[l].weight), {U(dense[l].weight.rows()), U(dense[l].weight.cols())});
-    f.Put(p + "bias", ToStd(dense[l].bias), {U(dense[l].bias.size())});
+    f.Put(p + "weight", FloatsRowMajor(dense[l].weight), {U(dense[l].weight.rows()), U(dense[l].weight.cols())});
+    f.Put(p + "bias", FloatsOf(dense[l].bias), {U(dense[l].bias.size())});
   }
   if (templates.size() != 0) {
     const auto n = U(templates.rows());
