@@ -11,7 +11,7 @@ option(HANDPOSE_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(HANDPOSE_BUILD_BENCH "Build the benchmarks in bench/" ON)
 option(HANDPOSE_WITH_TORCH "Build the libtorch modules (prediction, export)" ON)
 option(HANDPOSE_WERROR "Treat compiler warnings as errors" OFF)
-option(HANDPOSE_UNITY_BUILD "Compile each library's sources as unity batches (faster clean builds)" ON)
+option(HANDPOSE_UNITY_BUILD "Compile the libraries, tools and test executables as unity batches (faster clean builds)" ON)
 # The targets that compile as unity batches: the libtorch modules (torch's headers cost ~25 s
 # per file) and those whose files share no file-local names; docs/build.md has the measurements.
 set(HANDPOSE_UNITY_TARGETS handpose_core handpose_kinematics handpose_cli handpose_report
