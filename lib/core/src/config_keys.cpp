@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include "handpose/core/error.hpp"
+#include "handpose/core/input_limits.hpp"
 
 namespace handpose {
 
@@ -33,7 +34,9 @@ void ThrowUnknownKey(const std::string& where, std::string_view key, const std::
   }
   if (!closest.empty()) notes.push_back(fmt::format("did you mean '{}'?", closest));
   if (!known.empty()) notes.push_back(fmt::format("known: {}", fmt::join(known, ", ")));
-  throw ConfigError(fmt::format("{}: unknown key '{}'{}", where, key,
+  // The key is file content: quoted with the bound every reader uses (a fuzzed 1,000-character
+  // key made a 1,122-character message).
+  throw ConfigError(fmt::format("{}: unknown key {}{}", where, input::Quote(key),
                                 notes.empty() ? std::string() : " (" + fmt::format("{}", fmt::join(notes, "; ")) + ")"));
 }
 
