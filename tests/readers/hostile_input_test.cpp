@@ -39,6 +39,8 @@ std::string ErrorOf(F&& read) {
     return e.what();
   } catch (const IoError& e) {
     return e.what();
+  } catch (const ConfigError& e) {  // a descriptor's own values
+    return e.what();
   }
   return "";
 }
@@ -193,6 +195,27 @@ TEST(HostileInput, AnUnrelatedFileNamedAsGazeDataIsNotEchoed) {
   EXPECT_NE(e.find("column"), std::string::npos) << e;
   EXPECT_EQ(e.find("root:x"), std::string::npos) << e;
   EXPECT_NE(e.find("one field of 31 bytes, no delimiter"), std::string::npos) << e;
+}
+
+// Found by the gaze_descriptor fuzz target (tests/fuzz/regressions/gaze_descriptor): the
+// descriptor's own values (format, units, delimiter, column names) were echoed in full.
+TEST(HostileInput, GazeDescriptorValuesAreQuotedWithTheBound) {
+  TempDir tmp;
+  const std::string huge(3000, 'F');
+  const std::vector<std::string> descriptors = {
+      "[gaze]\nformat = \"" + huge + "\"\nfile = \"x.csv\"\n",
+      "[gaze]\nformat = \"tobii\"\nfile = \"x.json\"\n" + huge + " = 1\n",
+      "[gaze]\nformat = \"csv\"\nfile = \"x.csv\"\ntime_column = \"t\"\nx_column = \"x\"\ny_column = \"y\"\n"
+      "position_unit = \"normalized\"\ntime_unit = \"" + huge + "\"\n",
+      "[gaze]\nformat = \"csv\"\nfile = \"x.csv\"\ntime_column = \"" + huge + "\"\nx_column = \"x\"\ny_column = \"y\"\n"
+      "position_unit = \"normalized\"\ntime_unit = \"s\"\n"};
+  WriteText(tmp / "x.csv", "t,x,y\n0,1,1\n");
+  for (const std::string& d : descriptors) {
+    WriteText(tmp / "recording.toml", d);
+    const std::string e = ErrorOf([&] { ReadGaze(tmp / "recording.toml"); });
+    EXPECT_LT(e.size(), 600u) << e;
+    EXPECT_NE(e.find("(3000 bytes)"), std::string::npos) << e;
+  }
 }
 
 TEST(HostileInput, SmiCalibrationAreaBeyondIntIsAnError) {

@@ -23,7 +23,7 @@ GazeRecording ReadGazeCsv(const fs::path& path, const GazeCsvMapping& m, const G
   const text::ColumnIndex cols(text::SplitFields(lines[0], m.delimiter));
   const auto need = [&](const std::string& name, const char* role) {
     if (auto i = cols.Find(name)) return *i;
-    throw InputError::At(file, "line 1 (header)", fmt::format("the {} column '{}'", role, name),
+    throw InputError::At(file, "line 1 (header)", fmt::format("the {} column {}", role, input::Quote(name)),
                          fmt::format("columns [{}]", cols.Joined()));
   };
   const std::size_t c_t = need(m.time_column, "time");

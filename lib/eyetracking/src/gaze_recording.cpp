@@ -9,6 +9,7 @@
 #include <toml++/toml.h>
 
 #include "gaze_internal.hpp"
+#include "handpose/core/input_limits.hpp"
 #include "handpose/core/config_keys.hpp"
 #include "handpose/core/text_fields.hpp"
 #include "handpose/core/atomic_file.hpp"
@@ -174,7 +175,7 @@ double TimeScale(const std::string& unit, const std::string& source) {
   if (unit == "ms") return 1e-3;
   if (unit == "us") return 1e-6;
   if (unit == "ns") return 1e-9;
-  throw ConfigError(fmt::format("{}: time_unit: expected s, ms, us or ns, got '{}'", source, unit));
+  throw ConfigError(fmt::format("{}: time_unit: expected s, ms, us or ns, got {}", source, input::Quote(unit)));
 }
 
 GazeCsvMapping MappingFromTable(const toml::table& t, const std::string& source,
@@ -200,7 +201,7 @@ GazeCsvMapping MappingFromTable(const toml::table& t, const std::string& source,
   if (!delim.empty()) {
     if (delim == "\\t" || delim == "tab") m.delimiter = '\t';
     else if (delim.size() == 1) m.delimiter = delim[0];
-    else throw ConfigError(fmt::format("{}: delimiter: expected one character or \"tab\", got '{}'", source, delim));
+    else throw ConfigError(fmt::format("{}: delimiter: expected one character or \"tab\", got {}", source, input::Quote(delim)));
   }
   m.time_column = str("time_column", true);
   const std::string unit = str("time_unit", false);
@@ -210,7 +211,7 @@ GazeCsvMapping MappingFromTable(const toml::table& t, const std::string& source,
   const std::string pos_unit = str("position_unit", true);
   if (pos_unit == "px") m.position_in_pixels = true;
   else if (pos_unit == "normalized" || pos_unit == "normalised") m.position_in_pixels = false;
-  else throw ConfigError(fmt::format("{}: position_unit: expected px or normalized, got '{}'", source, pos_unit));
+  else throw ConfigError(fmt::format("{}: position_unit: expected px or normalized, got {}", source, input::Quote(pos_unit)));
   if (const auto node = t["y_up"]) {
     const auto v = node.value<bool>();
     if (!v) throw ConfigError(fmt::format("{}: y_up: expected true or false", source));
@@ -265,7 +266,7 @@ GazeRecording ReadDescriptor(const fs::path& path, const GazeReadOptions& option
     return ReadGazeCsv(data, *o.csv_mapping, o);
   }
   RejectUnknownKeys(*t, {"file", "format", "frame_width_px", "frame_height_px"},
-                    fmt::format("{} (format '{}')", source, *format));
+                    fmt::format("{} (format {})", source, input::Quote(*format)));
   const auto w = (*t)["frame_width_px"].value<std::int64_t>();
   const auto h = (*t)["frame_height_px"].value<std::int64_t>();
   if (w || h) {
@@ -277,7 +278,7 @@ GazeRecording ReadDescriptor(const fs::path& path, const GazeReadOptions& option
   if (*format == "pupil") return ReadPupilGazeCsv(data, o);
   if (*format == "smi") return ReadSmiText(data, o);
   if (*format == "tobii") return ReadTobiiLivedata(data, o);
-  throw ConfigError(fmt::format("{}: format: expected pupil, smi, tobii or csv, got '{}'", source, *format));
+  throw ConfigError(fmt::format("{}: format: expected pupil, smi, tobii or csv, got {}", source, input::Quote(*format)));
 }
 
 }  // namespace
