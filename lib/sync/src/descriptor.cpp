@@ -1,3 +1,4 @@
+#include "handpose/core/input_limits.hpp"
 #include "handpose/core/config_keys.hpp"
 #include "handpose/sync/descriptor.hpp"
 
@@ -233,10 +234,10 @@ SessionDescriptor ReadSessionDescriptor(const fs::path& path) {
 
   d.hand_model_path = ResolveHandModel(d.hand_model, base);
   std::vector<std::string> missing;
-  if (!fs::exists(d.mocap_file, ec)) missing.push_back(fmt::format("mocap.file = {}", d.mocap_file.string()));
-  if (!fs::exists(d.touch_file, ec)) missing.push_back(fmt::format("touch.file = {}", d.touch_file.string()));
+  if (!fs::exists(d.mocap_file, ec)) missing.push_back(fmt::format("mocap.file = {}", input::Quote(d.mocap_file.string())));
+  if (!fs::exists(d.touch_file, ec)) missing.push_back(fmt::format("touch.file = {}", input::Quote(d.touch_file.string())));
   if (d.hand_model_path.empty())
-    missing.push_back(fmt::format("mocap.hand_model = \"{}\" (neither a file nor a name in {}/hand)", d.hand_model,
+    missing.push_back(fmt::format("mocap.hand_model = {} (neither a file nor a name in {}/hand)", input::Quote(d.hand_model),
                                   ShippedConfigDir().string()));
   if (!missing.empty()) {
     std::string list;
