@@ -118,7 +118,7 @@ SessionDescriptor ReadSessionDescriptor(const fs::path& path) {
   r.CheckKeys(doc, "", {"format", "format_version", "name", "subject", "hand", "mocap", "touch", "device", "tablet", "sync", "trials"});
   const std::string format = r.String(doc, "format", "", true);
   if (format != "handpose.session-descriptor")
-    throw ConfigError(fmt::format("{}: format: expected \"handpose.session-descriptor\", got \"{}\"", r.source(), format));
+    throw ConfigError(fmt::format("{}: format: expected \"handpose.session-descriptor\", got {}", r.source(), input::Quote(format)));
   const double version = r.Number(doc, "format_version", "", -1.0);
   if (version != 1.0)
     throw ConfigError(fmt::format("{}: format_version: expected 1, got {}", r.source(),
@@ -127,7 +127,7 @@ SessionDescriptor ReadSessionDescriptor(const fs::path& path) {
   d.subject = r.String(doc, "subject", "", false);
   d.hand = r.String(doc, "hand", "", false, "right");
   if (d.hand != "right" && d.hand != "left")
-    throw ConfigError(fmt::format("{}: hand: expected \"right\" or \"left\", got \"{}\"", r.source(), d.hand));
+    throw ConfigError(fmt::format("{}: hand: expected \"right\" or \"left\", got {}", r.source(), input::Quote(d.hand)));
 
   const toml::table& mocap = *r.Table(doc, "mocap", true);
   r.CheckKeys(mocap, "mocap", {"file", "hand_model", "marker_prefix", "pose_source", "marker_map"});
@@ -139,8 +139,8 @@ SessionDescriptor ReadSessionDescriptor(const fs::path& path) {
   else if (source == "model_outputs") d.pose_source = PoseSource::kModelOutputs;
   else if (source == "markers") d.pose_source = PoseSource::kMarkers;
   else
-    throw ConfigError(fmt::format("{}: mocap.pose_source: expected \"auto\", \"model_outputs\" or \"markers\", got \"{}\"",
-                                  r.source(), source));
+    throw ConfigError(fmt::format("{}: mocap.pose_source: expected \"auto\", \"model_outputs\" or \"markers\", got {}",
+                                  r.source(), input::Quote(source)));
   if (const toml::table* map = r.Table(mocap, "marker_map", false)) {
     for (const auto& [key, value] : *map) {
       if (!value.is_string()) r.Fail(fmt::format("mocap.marker_map.\"{}\"", key.str()), "a string (a marker site)", &value);
@@ -156,7 +156,7 @@ SessionDescriptor ReadSessionDescriptor(const fs::path& path) {
     try {
       d.touch_units = io::ParseTouchUnits(units);
     } catch (const Error&) {
-      throw ConfigError(fmt::format("{}: touch.units: expected \"px\", \"in\" or \"normalized\", got \"{}\"", r.source(), units));
+      throw ConfigError(fmt::format("{}: touch.units: expected \"px\", \"in\" or \"normalized\", got {}", r.source(), input::Quote(units)));
     }
   }
   d.device = io::ParseDeviceGeometry(d.text, "device", r.source());
