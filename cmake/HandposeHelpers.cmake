@@ -77,7 +77,7 @@ function(handpose_add_test module name)
   endif()
   set_tests_properties(${module}/${name} PROPERTIES TIMEOUT ${ARG_TIMEOUT}
     LABELS "${module};${ARG_LABELS}"
-    ENVIRONMENT "HANDPOSE_SOURCE_DIR=${PROJECT_SOURCE_DIR};HANDPOSE_BIN_DIR=${CMAKE_BINARY_DIR}/bin;HANDPOSE_FIXTURES=${PROJECT_SOURCE_DIR}/../shared/fixtures")
+    ENVIRONMENT "HANDPOSE_SOURCE_DIR=${PROJECT_SOURCE_DIR};HANDPOSE_BIN_DIR=${CMAKE_BINARY_DIR}/bin")
 endfunction()
 
 function(handpose_add_app name)

@@ -102,6 +102,6 @@ function(handpose_glob_tests module)
     set_tests_properties(${module}/${name} PROPERTIES TIMEOUT 300
       LABELS "${module}"
       FAIL_REGULAR_EXPRESSION "Running 0 tests from 0 test suites"
-      ENVIRONMENT "HANDPOSE_SOURCE_DIR=${PROJECT_SOURCE_DIR};HANDPOSE_BIN_DIR=${CMAKE_BINARY_DIR}/bin;HANDPOSE_FIXTURES=${PROJECT_SOURCE_DIR}/../shared/fixtures")
+      ENVIRONMENT "HANDPOSE_SOURCE_DIR=${PROJECT_SOURCE_DIR};HANDPOSE_BIN_DIR=${CMAKE_BINARY_DIR}/bin")
   endforeach()
 endfunction()
