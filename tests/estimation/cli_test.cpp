@@ -155,6 +155,9 @@ TEST_F(Cli, CrossvalWritesTheReport) {
     const std::string verdict = f["reproduced"].is_null() ? "NOT EVALUATED" : f["reproduced"].get<bool>() ? "REPRODUCED" : "NOT REPRODUCED";
     const std::string line = "- **" + verdict + "** — " + f["finding"].get<std::string>();
     EXPECT_NE(md.find(line), std::string::npos) << line;
+    // Only the speed claim's text quotes measured times (scripts/compare-results skips that text alone).
+    EXPECT_EQ(f["timing_detail"].get<bool>(), f["finding"].get<std::string>().find("faster than PCB IK") != std::string::npos)
+        << f.dump();
   }
   EXPECT_NE(md.find("### Quadratic vs linear encoding"), std::string::npos);
   // Every number of fingers without a test frame is named, not left as a silent blank.
