@@ -447,7 +447,7 @@ std::vector<Finding> CheckFindings(const EvaluationResult& r) {
       f.reproduced = ratio >= 100;
       f.detail = fmt::format("quadratic {:.5f} ms, PCB IK {:.4f} ms per pose: {:.0f}x (thesis {:.0f}x)",
                              quad->time_per_pose_ms, pcb->time_per_pose_ms, ratio, 66.1898 / 0.0021);
-      f.detail_quotes_timings = true;
+      f.timing_detail = true;
     }
     out.push_back(f);
   }
@@ -523,7 +523,7 @@ json EstimationResults(const EvaluationResult& r, const estimation::PoseLayout& 
     results["findings"].push_back({{"finding", f.claim},
                                    {"reproduced", f.reproduced ? json(*f.reproduced) : json(nullptr)},
                                    {"detail", f.detail},
-                                   {"timing_detail", f.detail_quotes_timings}});
+                                   {"timing_detail", f.timing_detail}});
   return results;
 }
 

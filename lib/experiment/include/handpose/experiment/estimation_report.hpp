@@ -63,7 +63,7 @@ struct Finding {
   std::string claim;
   std::optional<bool> reproduced;  // nullopt: not evaluated
   std::string detail;
-  bool detail_quotes_timings = false;  // measured times differ between any two runs: refactor checks skip the detail
+  bool timing_detail = false;  // detail quotes measured times (differ between runs): scripts/compare-results skips it
 };
 std::vector<Finding> CheckFindings(const estimation::EvaluationResult& r);
 
